@@ -1,0 +1,62 @@
+"""The headless renderer: one interface, two back ends.
+
+``gl`` (default): our single-pass multi-target shader (colour, depth, ids, NOCS at once).
+``pyrender``: the reference, three pyrender passes. Choose with ``backend=`` or the setting
+``REART_RENDER_BACKEND``; the GL platform (EGL or OSMesa) with ``REART_GL_PLATFORM``.
+
+>>> r = Renderer(Intrinsics(600, 600, 319.5, 239.5, 640, 480))
+>>> out = r.render([RenderItem(RenderMesh.from_trimesh(mesh), T_cam_obj, instance_id=1, part_id=1)])
+"""
+
+from __future__ import annotations
+
+import os
+
+from ..camera import Intrinsics
+from ..errors import InputError
+from .scene import DEFAULT_AMBIENT, DEFAULT_LIGHTS, Light, RenderItem, RenderMesh, RenderOutput
+
+BACKENDS = ("gl", "pyrender")
+
+__all__ = ["BACKENDS", "Light", "RenderItem", "RenderMesh", "RenderOutput", "Renderer"]
+
+
+class Renderer:
+    """Renders lists of :class:`RenderItem` seen by one pinhole camera (OpenCV convention).
+
+    GPU buffers are cached per :class:`RenderMesh`; keep one renderer per process and reuse it.
+    """
+
+    def __init__(self, intrinsics: Intrinsics, backend: str | None = None, near: float = 0.01,
+                 far: float = 100.0):
+        backend = (backend or os.environ.get("REART_RENDER_BACKEND") or "gl").lower()
+        if backend == "gl":
+            from .gl import GLRenderer as impl
+        elif backend == "pyrender":
+            from .pyrender_backend import PyrenderRenderer as impl
+        else:
+            raise InputError(f"unknown render back end {backend!r}; choose one of {', '.join(BACKENDS)}")
+        self.backend = impl(intrinsics, near=near, far=far)
+        self.intrinsics = intrinsics
+
+    @property
+    def name(self) -> str:
+        return self.backend.name
+
+    def render(self, items: list[RenderItem], lights: tuple[Light, ...] = DEFAULT_LIGHTS,
+               ambient: tuple[float, float, float] = DEFAULT_AMBIENT) -> RenderOutput:
+        """Draw the items; see :class:`RenderOutput` for the maps, units and conventions."""
+        return self.backend.render(items, lights=lights, ambient=ambient)
+
+    def forget(self, mesh: RenderMesh) -> None:
+        """Drop a mesh's cached GPU buffers."""
+        self.backend.forget(mesh)
+
+    def close(self) -> None:
+        self.backend.close()
+
+    def __enter__(self) -> Renderer:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()

@@ -1,0 +1,301 @@
+"""Single-pass OpenGL back end: colour, depth, ids and NOCS from one draw into several targets.
+
+One framebuffer with three colour attachments (RGBA8 colour; RGBA32F NOCS + camera z; RG32UI
+instance / part ids) and a 32-bit float depth buffer. Depth is the camera-frame z written by the
+fragment shader (exact, not read back from the non-linear z-buffer); NOCS is the mesh's affine
+``T_nocs_obj`` applied per fragment (exact for planar triangles). No multisampling anywhere, so
+ids and NOCS are never blended at edges.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import logging
+
+import numpy as np
+
+from ..camera import Intrinsics
+from ..errors import RenderSetupError
+from ..transforms import T_GL_CV
+from . import context  # noqa: F401  (chooses the GL platform before PyOpenGL is imported)
+from .scene import DEFAULT_AMBIENT, DEFAULT_LIGHTS, Light, RenderItem, RenderMesh, RenderOutput
+
+from OpenGL import GL  # noqa: E402  isort: skip
+from OpenGL.raw.GL.VERSION.GL_1_0 import glReadPixels as _raw_read_pixels  # noqa: E402  isort: skip
+
+log = logging.getLogger(__name__)
+
+MAX_LIGHTS = 8
+
+_VERTEX = """
+#version 330 core
+layout(location = 0) in vec3 a_pos;
+layout(location = 1) in vec3 a_normal;
+layout(location = 2) in vec2 a_uv;
+layout(location = 3) in vec4 a_color;
+uniform mat4 u_T_cam_obj;      // OpenCV camera <- object
+uniform mat4 u_proj_cv;        // clip <- OpenCV camera (GL projection @ T_GL_CV)
+uniform mat3 u_normal_cam;     // inverse-transpose of the linear part of u_T_cam_obj
+uniform mat4 u_T_nocs_obj;     // NOCS <- object (affine)
+out vec3 v_pos_cam;
+out vec3 v_normal_cam;
+out vec2 v_uv;
+out vec4 v_color;
+out vec3 v_nocs;
+void main() {
+    vec4 p_cam = u_T_cam_obj * vec4(a_pos, 1.0);
+    v_pos_cam = p_cam.xyz;
+    v_normal_cam = u_normal_cam * a_normal;
+    v_uv = a_uv;
+    v_color = a_color;
+    v_nocs = (u_T_nocs_obj * vec4(a_pos, 1.0)).xyz;
+    gl_Position = u_proj_cv * p_cam;
+}
+"""
+
+_FRAGMENT = """
+#version 330 core
+in vec3 v_pos_cam;
+in vec3 v_normal_cam;
+in vec2 v_uv;
+in vec4 v_color;
+in vec3 v_nocs;
+uniform int u_albedo_mode;     // 0 flat, 1 vertex colours, 2 texture
+uniform vec4 u_base_color;
+uniform sampler2D u_texture;
+uniform int u_num_lights;
+uniform vec3 u_light_dir[8];   // direction the light travels, camera frame, unit
+uniform vec3 u_light_rgb[8];   // colour * intensity
+uniform vec3 u_ambient;
+uniform uvec2 u_ids;           // instance id, part id
+uniform int u_has_nocs;
+layout(location = 0) out vec4 o_color;
+layout(location = 1) out vec4 o_geom;   // NOCS xyz, camera z (metres)
+layout(location = 2) out uvec2 o_ids;
+void main() {
+    vec4 albedo = u_base_color;
+    if (u_albedo_mode == 1) albedo = v_color;
+    else if (u_albedo_mode == 2) albedo = texture(u_texture, v_uv);
+    vec3 n = normalize(v_normal_cam);
+    if (dot(n, v_pos_cam) > 0.0) n = -n;   // two-sided: face the camera
+    vec3 light = u_ambient;
+    for (int i = 0; i < u_num_lights; ++i)
+        light += u_light_rgb[i] * max(dot(n, -u_light_dir[i]), 0.0);
+    o_color = vec4(clamp(albedo.rgb * light, 0.0, 1.0), 1.0);
+    float nan = intBitsToFloat(0x7fc00000);
+    o_geom = vec4(u_has_nocs == 1 ? v_nocs : vec3(nan), v_pos_cam.z);
+    o_ids = u_ids;
+}
+"""
+
+
+def _compile(src: str, kind: int) -> int:
+    shader = GL.glCreateShader(kind)
+    GL.glShaderSource(shader, src)
+    GL.glCompileShader(shader)
+    if not GL.glGetShaderiv(shader, GL.GL_COMPILE_STATUS):
+        raise RenderSetupError(f"shader compile failed: {GL.glGetShaderInfoLog(shader).decode()}")
+    return shader
+
+
+def _program() -> int:
+    prog = GL.glCreateProgram()
+    for src, kind in ((_VERTEX, GL.GL_VERTEX_SHADER), (_FRAGMENT, GL.GL_FRAGMENT_SHADER)):
+        GL.glAttachShader(prog, _compile(src, kind))
+    GL.glLinkProgram(prog)
+    if not GL.glGetProgramiv(prog, GL.GL_LINK_STATUS):
+        raise RenderSetupError(f"shader link failed: {GL.glGetProgramInfoLog(prog).decode()}")
+    return prog
+
+
+class _GpuMesh:
+    """Buffers of one RenderMesh on the GPU."""
+
+    def __init__(self, mesh: RenderMesh):
+        n = len(mesh.vertices)
+        uv = mesh.uv if mesh.textured else np.zeros((n, 2), np.float32)
+        colors = mesh.colors if mesh.colors is not None else np.full((n, 4), 255, np.uint8)
+        attrs = np.empty(n, dtype=[("p", "f4", 3), ("n", "f4", 3), ("uv", "f4", 2), ("c", "u1", 4)])
+        attrs["p"], attrs["n"], attrs["uv"], attrs["c"] = mesh.vertices, mesh.normals, uv, colors
+        self.vao = GL.glGenVertexArrays(1)
+        GL.glBindVertexArray(self.vao)
+        self.vbo, self.ibo = GL.glGenBuffers(2)
+        GL.glBindBuffer(GL.GL_ARRAY_BUFFER, self.vbo)
+        GL.glBufferData(GL.GL_ARRAY_BUFFER, attrs.nbytes, attrs, GL.GL_STATIC_DRAW)
+        stride = attrs.dtype.itemsize
+        for loc, (name, size, gltype, norm) in enumerate(
+            [("p", 3, GL.GL_FLOAT, False), ("n", 3, GL.GL_FLOAT, False),
+             ("uv", 2, GL.GL_FLOAT, False), ("c", 4, GL.GL_UNSIGNED_BYTE, True)]
+        ):
+            GL.glEnableVertexAttribArray(loc)
+            offset = attrs.dtype.fields[name][1]
+            GL.glVertexAttribPointer(loc, size, gltype, norm, stride, ctypes.c_void_p(offset))
+        GL.glBindBuffer(GL.GL_ELEMENT_ARRAY_BUFFER, self.ibo)
+        GL.glBufferData(GL.GL_ELEMENT_ARRAY_BUFFER, mesh.faces.nbytes, mesh.faces, GL.GL_STATIC_DRAW)
+        GL.glBindVertexArray(0)
+        self.count = mesh.faces.size
+        self.texture = None
+        self.mode = 0
+        if mesh.textured:
+            self.mode = 2
+            tex = np.ascontiguousarray(np.flipud(mesh.texture))  # GL's t = 0 is the image's bottom row
+            self.texture = GL.glGenTextures(1)
+            GL.glBindTexture(GL.GL_TEXTURE_2D, self.texture)
+            GL.glPixelStorei(GL.GL_UNPACK_ALIGNMENT, 1)
+            GL.glTexImage2D(GL.GL_TEXTURE_2D, 0, GL.GL_RGBA8, tex.shape[1], tex.shape[0], 0,
+                            GL.GL_RGBA, GL.GL_UNSIGNED_BYTE, tex)
+            GL.glGenerateMipmap(GL.GL_TEXTURE_2D)
+            GL.glTexParameteri(GL.GL_TEXTURE_2D, GL.GL_TEXTURE_MIN_FILTER, GL.GL_LINEAR_MIPMAP_LINEAR)
+            GL.glTexParameteri(GL.GL_TEXTURE_2D, GL.GL_TEXTURE_MAG_FILTER, GL.GL_LINEAR)
+            GL.glTexParameteri(GL.GL_TEXTURE_2D, GL.GL_TEXTURE_WRAP_S, GL.GL_REPEAT)
+            GL.glTexParameteri(GL.GL_TEXTURE_2D, GL.GL_TEXTURE_WRAP_T, GL.GL_REPEAT)
+        elif mesh.colors is not None:
+            self.mode = 1
+        self.base_color = mesh.base_color
+
+    def delete(self) -> None:
+        GL.glDeleteVertexArrays(1, [self.vao])
+        GL.glDeleteBuffers(2, [self.vbo, self.ibo])
+        if self.texture is not None:
+            GL.glDeleteTextures([self.texture])
+
+
+class GLRenderer:
+    """The default back end. One OpenGL context per instance (per worker process)."""
+
+    name = "gl"
+
+    def __init__(self, intrinsics: Intrinsics, near: float = 0.01, far: float = 100.0):
+        self.intrinsics = intrinsics
+        self.near, self.far = near, far
+        W, H = intrinsics.width, intrinsics.height
+        self._platform = context.create_platform(W, H)
+        self._prog = _program()
+        self._uniforms = {
+            name: GL.glGetUniformLocation(self._prog, name)
+            for name in ("u_T_cam_obj", "u_proj_cv", "u_normal_cam", "u_T_nocs_obj", "u_albedo_mode",
+                         "u_base_color", "u_texture", "u_num_lights", "u_light_dir", "u_light_rgb",
+                         "u_ambient", "u_ids", "u_has_nocs")
+        }
+        self._fbo = GL.glGenFramebuffers(1)
+        GL.glBindFramebuffer(GL.GL_FRAMEBUFFER, self._fbo)
+        self._rbos = GL.glGenRenderbuffers(4)
+        formats = [GL.GL_RGBA8, GL.GL_RGBA32F, GL.GL_RG32UI]
+        for i, fmt in enumerate(formats):
+            GL.glBindRenderbuffer(GL.GL_RENDERBUFFER, self._rbos[i])
+            GL.glRenderbufferStorage(GL.GL_RENDERBUFFER, fmt, W, H)
+            GL.glFramebufferRenderbuffer(GL.GL_FRAMEBUFFER, GL.GL_COLOR_ATTACHMENT0 + i,
+                                         GL.GL_RENDERBUFFER, self._rbos[i])
+        GL.glBindRenderbuffer(GL.GL_RENDERBUFFER, self._rbos[3])
+        GL.glRenderbufferStorage(GL.GL_RENDERBUFFER, GL.GL_DEPTH_COMPONENT32F, W, H)
+        GL.glFramebufferRenderbuffer(GL.GL_FRAMEBUFFER, GL.GL_DEPTH_ATTACHMENT, GL.GL_RENDERBUFFER,
+                                     self._rbos[3])
+        status = GL.glCheckFramebufferStatus(GL.GL_FRAMEBUFFER)
+        if status != GL.GL_FRAMEBUFFER_COMPLETE:
+            raise RenderSetupError(f"framebuffer incomplete (status 0x{status:x})")
+        self._proj_cv = (intrinsics.gl_projection(near, far) @ T_GL_CV).astype(np.float32)
+        self._meshes: dict[int, tuple[RenderMesh, _GpuMesh]] = {}
+        renderer = GL.glGetString(GL.GL_RENDERER)
+        log.info("gl renderer on %s (%s)", renderer.decode() if renderer else "?", context.PLATFORM)
+
+    def _gpu(self, mesh: RenderMesh) -> _GpuMesh:
+        entry = self._meshes.get(mesh.key)
+        if entry is None:
+            entry = (mesh, _GpuMesh(mesh))
+            self._meshes[mesh.key] = entry
+        return entry[1]
+
+    def forget(self, mesh: RenderMesh) -> None:
+        """Free the GPU buffers of a mesh (it is uploaded again if drawn later)."""
+        entry = self._meshes.pop(mesh.key, None)
+        if entry is not None:
+            self._platform.make_current()
+            entry[1].delete()
+
+    def render(self, items: list[RenderItem], lights: tuple[Light, ...] = DEFAULT_LIGHTS,
+               ambient: tuple[float, float, float] = DEFAULT_AMBIENT) -> RenderOutput:
+        """Draw ``items`` once; return colour, depth, ids and NOCS."""
+        W, H = self.intrinsics.width, self.intrinsics.height
+        self._platform.make_current()
+        GL.glBindFramebuffer(GL.GL_FRAMEBUFFER, self._fbo)
+        GL.glViewport(0, 0, W, H)
+        GL.glDrawBuffers(3, [GL.GL_COLOR_ATTACHMENT0, GL.GL_COLOR_ATTACHMENT1, GL.GL_COLOR_ATTACHMENT2])
+        GL.glEnable(GL.GL_DEPTH_TEST)
+        GL.glDepthFunc(GL.GL_LESS)
+        GL.glDisable(GL.GL_CULL_FACE)
+        GL.glDisable(GL.GL_BLEND)
+        GL.glDisable(GL.GL_MULTISAMPLE)
+        GL.glClearBufferfv(GL.GL_COLOR, 0, np.zeros(4, np.float32))
+        GL.glClearBufferfv(GL.GL_COLOR, 1, np.array([np.nan, np.nan, np.nan, np.nan], np.float32))
+        GL.glClearBufferuiv(GL.GL_COLOR, 2, np.zeros(4, np.uint32))
+        GL.glClearBufferfv(GL.GL_DEPTH, 0, np.ones(1, np.float32))
+
+        u = self._uniforms
+        GL.glUseProgram(self._prog)
+        GL.glUniformMatrix4fv(u["u_proj_cv"], 1, GL.GL_TRUE, self._proj_cv)
+        lights = list(lights)[:MAX_LIGHTS]
+        dirs = np.zeros((MAX_LIGHTS, 3), np.float32)
+        rgbs = np.zeros((MAX_LIGHTS, 3), np.float32)
+        for i, light in enumerate(lights):
+            d = np.asarray(light.direction, dtype=np.float64)
+            dirs[i] = d / np.linalg.norm(d)
+            rgbs[i] = np.asarray(light.color, dtype=np.float64) * light.intensity
+        GL.glUniform1i(u["u_num_lights"], len(lights))
+        GL.glUniform3fv(u["u_light_dir"], MAX_LIGHTS, dirs)
+        GL.glUniform3fv(u["u_light_rgb"], MAX_LIGHTS, rgbs)
+        GL.glUniform3f(u["u_ambient"], *map(float, ambient))
+        GL.glUniform1i(u["u_texture"], 0)
+        GL.glActiveTexture(GL.GL_TEXTURE0)
+        for item in items:
+            gpu = self._gpu(item.mesh)
+            T = np.asarray(item.T_cam_obj, dtype=np.float64)
+            normal_cam = np.linalg.inv(T[:3, :3]).T
+            GL.glUniformMatrix4fv(u["u_T_cam_obj"], 1, GL.GL_TRUE, T.astype(np.float32))
+            GL.glUniformMatrix3fv(u["u_normal_cam"], 1, GL.GL_TRUE, normal_cam.astype(np.float32))
+            has_nocs = item.T_nocs_obj is not None
+            T_nocs = np.asarray(item.T_nocs_obj if has_nocs else np.eye(4), dtype=np.float32)
+            GL.glUniformMatrix4fv(u["u_T_nocs_obj"], 1, GL.GL_TRUE, T_nocs)
+            GL.glUniform1i(u["u_has_nocs"], int(has_nocs))
+            GL.glUniform2ui(u["u_ids"], int(item.instance_id), int(item.part_id))
+            GL.glUniform1i(u["u_albedo_mode"], gpu.mode)
+            GL.glUniform4f(u["u_base_color"], *map(float, gpu.base_color))
+            if gpu.texture is not None:
+                GL.glBindTexture(GL.GL_TEXTURE_2D, gpu.texture)
+            GL.glBindVertexArray(gpu.vao)
+            GL.glDrawElements(GL.GL_TRIANGLES, gpu.count, GL.GL_UNSIGNED_INT, None)
+        GL.glBindVertexArray(0)
+        return self._read(W, H)
+
+    def _read(self, W: int, H: int) -> RenderOutput:
+        GL.glPixelStorei(GL.GL_PACK_ALIGNMENT, 1)
+        rgba = np.empty((H, W, 4), np.uint8)
+        geom = np.empty((H, W, 4), np.float32)
+        ids = np.empty((H, W, 2), np.uint32)
+        for attachment, out, fmt, gltype in (
+            (GL.GL_COLOR_ATTACHMENT0, rgba, GL.GL_RGBA, GL.GL_UNSIGNED_BYTE),
+            (GL.GL_COLOR_ATTACHMENT1, geom, GL.GL_RGBA, GL.GL_FLOAT),
+            (GL.GL_COLOR_ATTACHMENT2, ids, GL.GL_RG_INTEGER, GL.GL_UNSIGNED_INT),
+        ):
+            GL.glReadBuffer(attachment)
+            _raw_read_pixels(0, 0, W, H, fmt, gltype, out.ctypes.data_as(ctypes.c_void_p))
+        rgb, geom, ids = rgba[::-1, :, :3], geom[::-1], ids[::-1]  # GL rows are bottom-first
+        return RenderOutput(
+            rgb=np.ascontiguousarray(rgb),
+            depth=np.ascontiguousarray(geom[..., 3]),
+            instance_id=ids[..., 0].astype(np.uint16),
+            part_id=ids[..., 1].astype(np.uint16),
+            nocs=np.ascontiguousarray(geom[..., :3]),
+        )
+
+    def close(self) -> None:
+        """Free the GPU buffers and the context."""
+        if self._platform is None:
+            return
+        self._platform.make_current()
+        for _, gpu in self._meshes.values():
+            gpu.delete()
+        self._meshes.clear()
+        GL.glDeleteFramebuffers(1, [self._fbo])
+        GL.glDeleteRenderbuffers(4, self._rbos)
+        context.release_platform(self._platform)
+        self._platform = None
