@@ -1,0 +1,263 @@
+"""The one place that reads and writes image files: colour, depth, float (EXR), label maps, 16-bit PGM.
+
+In memory: colour is ``(H, W, 3) uint8`` RGB (never BGR); depth is ``(H, W) float32`` metres with
+NaN where invalid (never 0 m); label maps are ``(H, W) uint16`` ids. On disk: depth PNGs are
+single-channel uint16 in units of ``scale`` metres (ours: millimetres, ``scale = 0.001``), 0 = no
+reading; floats are EXR (float32, lossless ZIP). Every write goes through :func:`reart_data.io.atomic_path`
+(temp name, then rename). Unreadable files, wrong dtypes and wrong shapes raise
+:class:`~reart_data.errors.InputError` naming the file.
+"""
+
+from __future__ import annotations
+
+import logging
+import re
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from .errors import InputError
+from .io import atomic_path, atomic_write_bytes
+
+log = logging.getLogger(__name__)
+
+COLOR_SUFFIXES = (".png", ".jpg", ".jpeg", ".ppm")
+_MAX_U16 = 65535
+
+
+# --------------------------------------------------------------------------------------- helpers
+def _read_bytes(path: Path) -> bytes:
+    try:
+        return path.read_bytes()
+    except FileNotFoundError:
+        raise InputError("file does not exist", path) from None
+    except IsADirectoryError:
+        raise InputError("is a folder, expected an image file", path) from None
+    except OSError as e:
+        raise InputError(f"cannot read ({e.strerror or e})", path) from None
+
+
+def _decode(path: Path) -> np.ndarray:
+    """Decode any image OpenCV reads, unchanged (channels BGR[A], native bit depth)."""
+    data = _read_bytes(path)
+    img = cv2.imdecode(np.frombuffer(data, np.uint8), cv2.IMREAD_UNCHANGED) if data else None
+    if img is None:
+        raise InputError("cannot decode image (corrupt, truncated or not an image)", path)
+    return img
+
+
+def _encode(path: Path, img: np.ndarray, params: list[int] | None = None) -> None:
+    suffix = path.suffix.lower()
+    try:
+        ok, buf = cv2.imencode(suffix, img, params or [])
+    except cv2.error as e:
+        raise InputError(f"cannot encode as {suffix!r} ({str(e).strip().splitlines()[-1]})", path) from None
+    if not ok:
+        raise InputError(f"cannot encode as {suffix!r}", path)
+    atomic_write_bytes(path, buf.tobytes())
+
+
+def _require_array(a: object, path: Path, what: str) -> np.ndarray:
+    if not isinstance(a, np.ndarray):
+        raise InputError(f"{what} must be a numpy array, got {type(a).__name__}", path)
+    return a
+
+
+# ---------------------------------------------------------------------------------------- colour
+def load_color(path: str | Path) -> np.ndarray:
+    """Read an 8-bit colour image (PNG, JPEG, PPM, ...) as ``(H, W, 3) uint8`` RGB.
+
+    Grey images are replicated to three channels and alpha is dropped; 16-bit colour is refused.
+    """
+    path = Path(path)
+    img = _decode(path)
+    if img.dtype != np.uint8:
+        raise InputError(f"colour image is {img.dtype}, expected 8-bit", path)
+    if img.ndim == 2:
+        return np.repeat(img[..., None], 3, axis=2)
+    if img.ndim == 3 and img.shape[2] == 3:
+        return np.ascontiguousarray(img[..., ::-1])
+    if img.ndim == 3 and img.shape[2] == 4:
+        return np.ascontiguousarray(img[..., 2::-1])
+    raise InputError(f"colour image has shape {img.shape}, expected (H, W, 3)", path)
+
+
+def save_color(path: str | Path, rgb: np.ndarray, *, jpeg_quality: int = 95) -> None:
+    """Write ``(H, W, 3) uint8`` RGB; the format follows the suffix (``.png``, ``.jpg``, ``.ppm``)."""
+    path = Path(path)
+    rgb = _require_array(rgb, path, "colour")
+    if rgb.dtype != np.uint8 or rgb.ndim != 3 or rgb.shape[2] != 3:
+        raise InputError(f"colour must be (H, W, 3) uint8 RGB, got {rgb.shape} {rgb.dtype}", path)
+    if path.suffix.lower() not in COLOR_SUFFIXES:
+        raise InputError(f"unknown colour image suffix {path.suffix!r} (use one of {COLOR_SUFFIXES})", path)
+    is_jpeg = path.suffix.lower() in (".jpg", ".jpeg")
+    params = [cv2.IMWRITE_JPEG_QUALITY, int(jpeg_quality)] if is_jpeg else None
+    _encode(path, np.ascontiguousarray(rgb[..., ::-1]), params)
+
+
+# ------------------------------------------------------------------------------- 16-bit rasters
+def load_uint16_png(path: str | Path) -> np.ndarray:
+    """Read a single-channel 16-bit PNG as ``(H, W) uint16``, values as stored."""
+    path = Path(path)
+    img = _decode(path)
+    if img.ndim != 2:
+        raise InputError(f"expected a single-channel image, got shape {img.shape}", path)
+    if img.dtype != np.uint16:
+        raise InputError(f"expected a 16-bit image, got {img.dtype}", path)
+    return img
+
+
+def load_depth_png(path: str | Path, scale: float) -> np.ndarray:
+    """Read a uint16 depth PNG: ``metres = value * scale``; 0 (no reading) becomes NaN.
+
+    ``scale`` is metres per stored unit (0.001 for millimetres; 1 / 5000 for TUM; 1e-4 for YCB-Video).
+    Returns ``(H, W) float32`` metres.
+    """
+    if not (np.isfinite(scale) and scale > 0):
+        raise InputError(f"depth scale must be a positive number of metres per unit, got {scale}", path)
+    raw = load_uint16_png(path)
+    depth = raw.astype(np.float32) * np.float32(scale)
+    depth[raw == 0] = np.nan
+    return depth
+
+
+def save_depth_png(path: str | Path, depth_m: np.ndarray, scale: float = 0.001) -> None:
+    """Write ``(H, W)`` float depth (metres) as a uint16 PNG in units of ``scale`` metres (default mm).
+
+    Values are rounded to the nearest unit (error <= scale / 2); NaN, infinities and depths <= 0 are
+    written as 0 (no reading); a positive depth that would round to 0 is stored as 1 unit so it stays
+    valid. A finite depth beyond ``65535 * scale`` (65.535 m for mm) is an error.
+    """
+    path = Path(path)
+    depth_m = _require_array(depth_m, path, "depth")
+    if depth_m.ndim != 2 or not np.issubdtype(depth_m.dtype, np.floating):
+        raise InputError(f"depth must be (H, W) float metres, got {depth_m.shape} {depth_m.dtype}", path)
+    if not (np.isfinite(scale) and scale > 0):
+        raise InputError(f"depth scale must be a positive number of metres per unit, got {scale}", path)
+    d = depth_m.astype(np.float64)
+    valid = np.isfinite(d) & (d > 0)
+    units = np.zeros(d.shape, dtype=np.float64)
+    units[valid] = np.rint(d[valid] / scale)
+    if valid.any() and units.max() > _MAX_U16:
+        raise InputError(f"depth {np.nanmax(d[valid]):.3f} m exceeds the uint16 range of this scale "
+                         f"({_MAX_U16 * scale:.3f} m at {scale} m per unit)", path)
+    units[valid] = np.maximum(units[valid], 1.0)
+    _encode(path, units.astype(np.uint16))
+
+
+def load_label_png(path: str | Path) -> np.ndarray:
+    """Read a single-channel id map (8- or 16-bit PNG) as ``(H, W) uint16``."""
+    path = Path(path)
+    img = _decode(path)
+    if img.ndim != 2 or img.dtype not in (np.uint8, np.uint16):
+        raise InputError(f"label map must be a single-channel 8/16-bit image, got {img.shape} {img.dtype}",
+                         path)
+    return img.astype(np.uint16, copy=False)
+
+
+def save_label_png(path: str | Path, labels: np.ndarray) -> None:
+    """Write an ``(H, W)`` integer id map (values 0..65535) as a uint16 PNG."""
+    path = Path(path)
+    labels = _require_array(labels, path, "label map")
+    if labels.ndim != 2 or not (np.issubdtype(labels.dtype, np.integer) or labels.dtype == np.bool_):
+        raise InputError(f"label map must be (H, W) integers, got {labels.shape} {labels.dtype}", path)
+    if labels.size and (int(labels.min()) < 0 or int(labels.max()) > _MAX_U16):
+        raise InputError(f"label ids must be in 0..{_MAX_U16}, got {labels.min()}..{labels.max()}", path)
+    _encode(path, labels.astype(np.uint16))
+
+
+# ------------------------------------------------------------------------------------ 16-bit PGM
+_PGM_HEADER = re.compile(rb"P5(?:\s|#[^\n]*\n)+(\d+)(?:\s|#[^\n]*\n)+(\d+)(?:\s|#[^\n]*\n)+(\d+)\s")
+
+
+def load_pgm16(path: str | Path, byteorder: str = ">") -> np.ndarray:
+    """Read a binary (P5) PGM as ``(H, W) uint16``, reading the samples ourselves.
+
+    Netpbm stores 16-bit samples big-endian (``byteorder=">"``); some writers (the NYU Depth v2 raw
+    Kinect frames) store them little-endian under the same header: pass ``byteorder="<"``.
+    8-bit PGMs (maxval < 256) are returned widened to uint16.
+    """
+    path = Path(path)
+    if byteorder not in ("<", ">"):
+        raise InputError(f"byteorder must be '<' or '>', got {byteorder!r}", path)
+    data = _read_bytes(path)
+    m = _PGM_HEADER.match(data)
+    if m is None:
+        raise InputError("not a binary PGM (expected a 'P5 width height maxval' header)", path)
+    w, h, maxval = (int(g) for g in m.groups())
+    if w <= 0 or h <= 0 or not 0 < maxval <= _MAX_U16:
+        raise InputError(f"bad PGM header: {w}x{h}, maxval {maxval}", path)
+    nbytes = 2 if maxval > 255 else 1
+    body = data[m.end():]
+    if len(body) < w * h * nbytes:
+        raise InputError(f"PGM data is truncated: {len(body)} bytes for {w}x{h}x{nbytes}", path)
+    dtype = np.dtype(np.uint8) if nbytes == 1 else np.dtype(f"{byteorder}u2")
+    img = np.frombuffer(body, dtype=dtype, count=w * h).reshape(h, w)
+    return img.astype(np.uint16)
+
+
+def save_pgm16(path: str | Path, image: np.ndarray, byteorder: str = ">") -> None:
+    """Write ``(H, W) uint16`` as a binary PGM (maxval 65535) with samples in ``byteorder``."""
+    path = Path(path)
+    image = _require_array(image, path, "image")
+    if image.ndim != 2 or image.dtype != np.uint16:
+        raise InputError(f"PGM image must be (H, W) uint16, got {image.shape} {image.dtype}", path)
+    if byteorder not in ("<", ">"):
+        raise InputError(f"byteorder must be '<' or '>', got {byteorder!r}", path)
+    h, w = image.shape
+    body = np.ascontiguousarray(image, dtype=np.dtype(f"{byteorder}u2")).tobytes()
+    atomic_write_bytes(path, f"P5 {w} {h} {_MAX_U16}\n".encode("ascii") + body)
+
+
+# ------------------------------------------------------------------------------------------- EXR
+_EXR_NAMES = {1: ("Y",), 3: ("R", "G", "B"), 4: ("R", "G", "B", "A")}
+
+
+def load_exr(path: str | Path) -> np.ndarray:
+    """Read an EXR (first part) as float32: ``(H, W)`` for one channel, ``(H, W, 3|4)`` for RGB(A)."""
+    import OpenEXR
+
+    path = Path(path)
+    if not path.is_file():
+        raise InputError("file does not exist" if not path.exists() else "is not a file", path)
+    try:
+        f = OpenEXR.File(str(path), separate_channels=True)
+        channels = {name: np.asarray(ch.pixels) for name, ch in f.channels().items()}
+    except (RuntimeError, ValueError, TypeError) as e:
+        raise InputError(f"cannot read EXR ({str(e).strip().splitlines()[0]})", path) from None
+    names = set(channels)
+    if len(names) == 1:
+        return channels.popitem()[1].astype(np.float32, copy=False)
+    for order in (("R", "G", "B"), ("R", "G", "B", "A")):
+        if names == set(order):
+            return np.stack([channels[c] for c in order], axis=-1).astype(np.float32, copy=False)
+    raise InputError(f"unsupported EXR channels {sorted(names)} (expected one channel, RGB or RGBA)", path)
+
+
+def save_exr(path: str | Path, array: np.ndarray) -> None:
+    """Write float data losslessly (float32, ZIP): ``(H, W)`` -> channel ``Y``, ``(H, W, 3|4)`` -> RGB(A).
+
+    NaN and infinities are stored as they are.
+    """
+    import OpenEXR
+
+    path = Path(path)
+    array = _require_array(array, path, "EXR data")
+    if array.dtype not in (np.float16, np.float32):
+        raise InputError(f"EXR data must be float32 (or float16), got {array.dtype}; float64 is refused "
+                         "rather than rounded silently: convert with .astype(np.float32)", path)
+    if array.ndim == 3 and array.shape[2] == 1:
+        array = array[..., 0]
+    nch = 1 if array.ndim == 2 else (array.shape[2] if array.ndim == 3 else 0)
+    if nch not in _EXR_NAMES or min(array.shape[:2], default=0) <= 0:
+        raise InputError(f"EXR data must be (H, W) or (H, W, 3|4), got {array.shape}", path)
+    a = array.astype(np.float32, copy=False)
+    planes = [a] if nch == 1 else [a[..., i] for i in range(nch)]
+    channels = {n: np.ascontiguousarray(p) for n, p in zip(_EXR_NAMES[nch], planes, strict=True)}
+    header = {"compression": OpenEXR.ZIP_COMPRESSION, "type": OpenEXR.scanlineimage}
+    with atomic_path(path) as tmp:
+        try:
+            OpenEXR.File(header, channels).write(str(tmp))
+        except (RuntimeError, ValueError, TypeError) as e:
+            raise InputError(f"cannot write EXR ({e})", path) from None
