@@ -18,7 +18,7 @@ import cv2
 import numpy as np
 
 from .errors import InputError
-from .io import atomic_path, atomic_write_bytes
+from .io import atomic_write_bytes
 
 log = logging.getLogger(__name__)
 
@@ -38,24 +38,27 @@ def _read_bytes(path: Path) -> bytes:
         raise InputError(f"cannot read ({e.strerror or e})", path) from None
 
 
-def _decode(path: Path) -> np.ndarray:
+def _decode_bytes(data: bytes, where: str | Path) -> np.ndarray:
     """Decode any image OpenCV reads, unchanged (channels BGR[A], native bit depth)."""
-    data = _read_bytes(path)
     img = cv2.imdecode(np.frombuffer(data, np.uint8), cv2.IMREAD_UNCHANGED) if data else None
     if img is None:
-        raise InputError("cannot decode image (corrupt, truncated or not an image)", path)
+        raise InputError("cannot decode image (corrupt, truncated or not an image)", where)
     return img
 
 
-def _encode(path: Path, img: np.ndarray, params: list[int] | None = None) -> None:
-    suffix = path.suffix.lower()
+def _decode(path: Path) -> np.ndarray:
+    return _decode_bytes(_read_bytes(path), path)
+
+
+def _encode_bytes(suffix: str, img: np.ndarray, where: str | Path, params: list[int] | None = None) -> bytes:
+    suffix = suffix.lower()
     try:
         ok, buf = cv2.imencode(suffix, img, params or [])
     except cv2.error as e:
-        raise InputError(f"cannot encode as {suffix!r} ({str(e).strip().splitlines()[-1]})", path) from None
+        raise InputError(f"cannot encode as {suffix!r} ({str(e).strip().splitlines()[-1]})", where) from None
     if not ok:
-        raise InputError(f"cannot encode as {suffix!r}", path)
-    atomic_write_bytes(path, buf.tobytes())
+        raise InputError(f"cannot encode as {suffix!r}", where)
+    return buf.tobytes()
 
 
 def _require_array(a: object, path: Path, what: str) -> np.ndarray:
@@ -71,40 +74,56 @@ def load_color(path: str | Path) -> np.ndarray:
     Grey images are replicated to three channels and alpha is dropped; 16-bit colour is refused.
     """
     path = Path(path)
-    img = _decode(path)
+    return decode_color(_read_bytes(path), path)
+
+
+def decode_color(data: bytes, where: str | Path = "<bytes>") -> np.ndarray:
+    """:func:`load_color` of an encoded image held in memory."""
+    img = _decode_bytes(data, where)
     if img.dtype != np.uint8:
-        raise InputError(f"colour image is {img.dtype}, expected 8-bit", path)
+        raise InputError(f"colour image is {img.dtype}, expected 8-bit", where)
     if img.ndim == 2:
         return np.repeat(img[..., None], 3, axis=2)
     if img.ndim == 3 and img.shape[2] == 3:
         return np.ascontiguousarray(img[..., ::-1])
     if img.ndim == 3 and img.shape[2] == 4:
         return np.ascontiguousarray(img[..., 2::-1])
-    raise InputError(f"colour image has shape {img.shape}, expected (H, W, 3)", path)
+    raise InputError(f"colour image has shape {img.shape}, expected (H, W, 3)", where)
 
 
 def save_color(path: str | Path, rgb: np.ndarray, *, jpeg_quality: int = 95) -> None:
     """Write ``(H, W, 3) uint8`` RGB; the format follows the suffix (``.png``, ``.jpg``, ``.ppm``)."""
     path = Path(path)
-    rgb = _require_array(rgb, path, "colour")
+    atomic_write_bytes(path, encode_color(rgb, path.suffix, path, jpeg_quality=jpeg_quality))
+
+
+def encode_color(rgb: np.ndarray, suffix: str = ".png", where: str | Path = "<bytes>", *,
+                 jpeg_quality: int = 95) -> bytes:
+    """:func:`save_color` into memory: the encoded bytes of ``(H, W, 3) uint8`` RGB."""
+    rgb = _require_array(rgb, where, "colour")
     if rgb.dtype != np.uint8 or rgb.ndim != 3 or rgb.shape[2] != 3:
-        raise InputError(f"colour must be (H, W, 3) uint8 RGB, got {rgb.shape} {rgb.dtype}", path)
-    if path.suffix.lower() not in COLOR_SUFFIXES:
-        raise InputError(f"unknown colour image suffix {path.suffix!r} (use one of {COLOR_SUFFIXES})", path)
-    is_jpeg = path.suffix.lower() in (".jpg", ".jpeg")
+        raise InputError(f"colour must be (H, W, 3) uint8 RGB, got {rgb.shape} {rgb.dtype}", where)
+    if suffix.lower() not in COLOR_SUFFIXES:
+        raise InputError(f"unknown colour image suffix {suffix!r} (use one of {COLOR_SUFFIXES})", where)
+    is_jpeg = suffix.lower() in (".jpg", ".jpeg")
     params = [cv2.IMWRITE_JPEG_QUALITY, int(jpeg_quality)] if is_jpeg else None
-    _encode(path, np.ascontiguousarray(rgb[..., ::-1]), params)
+    return _encode_bytes(suffix, np.ascontiguousarray(rgb[..., ::-1]), where, params)
 
 
 # ------------------------------------------------------------------------------- 16-bit rasters
 def load_uint16_png(path: str | Path) -> np.ndarray:
     """Read a single-channel 16-bit PNG as ``(H, W) uint16``, values as stored."""
     path = Path(path)
-    img = _decode(path)
+    return decode_uint16_png(_read_bytes(path), path)
+
+
+def decode_uint16_png(data: bytes, where: str | Path = "<bytes>") -> np.ndarray:
+    """:func:`load_uint16_png` of bytes in memory."""
+    img = _decode_bytes(data, where)
     if img.ndim != 2:
-        raise InputError(f"expected a single-channel image, got shape {img.shape}", path)
+        raise InputError(f"expected a single-channel image, got shape {img.shape}", where)
     if img.dtype != np.uint16:
-        raise InputError(f"expected a 16-bit image, got {img.dtype}", path)
+        raise InputError(f"expected a 16-bit image, got {img.dtype}", where)
     return img
 
 
@@ -114,9 +133,15 @@ def load_depth_png(path: str | Path, scale: float) -> np.ndarray:
     ``scale`` is metres per stored unit (0.001 for millimetres; 1 / 5000 for TUM; 1e-4 for YCB-Video).
     Returns ``(H, W) float32`` metres.
     """
+    path = Path(path)
+    return decode_depth_png(_read_bytes(path), scale, path)
+
+
+def decode_depth_png(data: bytes, scale: float, where: str | Path = "<bytes>") -> np.ndarray:
+    """:func:`load_depth_png` of bytes in memory."""
     if not (np.isfinite(scale) and scale > 0):
-        raise InputError(f"depth scale must be a positive number of metres per unit, got {scale}", path)
-    raw = load_uint16_png(path)
+        raise InputError(f"depth scale must be a positive number of metres per unit, got {scale}", where)
+    raw = decode_uint16_png(data, where)
     depth = raw.astype(np.float32) * np.float32(scale)
     depth[raw == 0] = np.nan
     return depth
@@ -130,6 +155,12 @@ def save_depth_png(path: str | Path, depth_m: np.ndarray, scale: float = 0.001) 
     valid. A finite depth beyond ``65535 * scale`` (65.535 m for mm) is an error.
     """
     path = Path(path)
+    atomic_write_bytes(path, encode_depth_png(depth_m, scale, path))
+
+
+def encode_depth_png(depth_m: np.ndarray, scale: float = 0.001, where: str | Path = "<bytes>") -> bytes:
+    """:func:`save_depth_png` into memory: PNG bytes."""
+    path = where
     depth_m = _require_array(depth_m, path, "depth")
     if depth_m.ndim != 2 or not np.issubdtype(depth_m.dtype, np.floating):
         raise InputError(f"depth must be (H, W) float metres, got {depth_m.shape} {depth_m.dtype}", path)
@@ -143,28 +174,39 @@ def save_depth_png(path: str | Path, depth_m: np.ndarray, scale: float = 0.001) 
         raise InputError(f"depth {np.nanmax(d[valid]):.3f} m exceeds the uint16 range of this scale "
                          f"({_MAX_U16 * scale:.3f} m at {scale} m per unit)", path)
     units[valid] = np.maximum(units[valid], 1.0)
-    _encode(path, units.astype(np.uint16))
+    return _encode_bytes(".png", units.astype(np.uint16), path)
 
 
 def load_label_png(path: str | Path) -> np.ndarray:
     """Read a single-channel id map (8- or 16-bit PNG) as ``(H, W) uint16``."""
     path = Path(path)
-    img = _decode(path)
+    return decode_label_png(_read_bytes(path), path)
+
+
+def decode_label_png(data: bytes, where: str | Path = "<bytes>") -> np.ndarray:
+    """:func:`load_label_png` of bytes in memory."""
+    img = _decode_bytes(data, where)
     if img.ndim != 2 or img.dtype not in (np.uint8, np.uint16):
         raise InputError(f"label map must be a single-channel 8/16-bit image, got {img.shape} {img.dtype}",
-                         path)
+                         where)
     return img.astype(np.uint16, copy=False)
 
 
 def save_label_png(path: str | Path, labels: np.ndarray) -> None:
     """Write an ``(H, W)`` integer id map (values 0..65535) as a uint16 PNG."""
     path = Path(path)
+    atomic_write_bytes(path, encode_label_png(labels, path))
+
+
+def encode_label_png(labels: np.ndarray, where: str | Path = "<bytes>") -> bytes:
+    """:func:`save_label_png` into memory: PNG bytes."""
+    path = where
     labels = _require_array(labels, path, "label map")
     if labels.ndim != 2 or not (np.issubdtype(labels.dtype, np.integer) or labels.dtype == np.bool_):
         raise InputError(f"label map must be (H, W) integers, got {labels.shape} {labels.dtype}", path)
     if labels.size and (int(labels.min()) < 0 or int(labels.max()) > _MAX_U16):
         raise InputError(f"label ids must be in 0..{_MAX_U16}, got {labels.min()}..{labels.max()}", path)
-    _encode(path, labels.astype(np.uint16))
+    return _encode_bytes(".png", labels.astype(np.uint16), path)
 
 
 # ------------------------------------------------------------------------------------ 16-bit PGM
@@ -216,23 +258,30 @@ _EXR_NAMES = {1: ("Y",), 3: ("R", "G", "B"), 4: ("R", "G", "B", "A")}
 
 def load_exr(path: str | Path) -> np.ndarray:
     """Read an EXR (first part) as float32: ``(H, W)`` for one channel, ``(H, W, 3|4)`` for RGB(A)."""
-    import OpenEXR
-
     path = Path(path)
     if not path.is_file():
         raise InputError("file does not exist" if not path.exists() else "is not a file", path)
+    return decode_exr(_read_bytes(path), path)
+
+
+def decode_exr(data: bytes, where: str | Path = "<bytes>") -> np.ndarray:
+    """:func:`load_exr` of bytes in memory."""
+    import io
+
+    import OpenEXR
+
     try:
-        f = OpenEXR.File(str(path), separate_channels=True)
+        f = OpenEXR.File(io.BytesIO(data), separate_channels=True)
         channels = {name: np.asarray(ch.pixels) for name, ch in f.channels().items()}
     except (RuntimeError, ValueError, TypeError) as e:
-        raise InputError(f"cannot read EXR ({str(e).strip().splitlines()[0]})", path) from None
+        raise InputError(f"cannot read EXR ({str(e).strip().splitlines()[0]})", where) from None
     names = set(channels)
     if len(names) == 1:
         return channels.popitem()[1].astype(np.float32, copy=False)
     for order in (("R", "G", "B"), ("R", "G", "B", "A")):
         if names == set(order):
             return np.stack([channels[c] for c in order], axis=-1).astype(np.float32, copy=False)
-    raise InputError(f"unsupported EXR channels {sorted(names)} (expected one channel, RGB or RGBA)", path)
+    raise InputError(f"unsupported EXR channels {sorted(names)} (expected one channel, RGB or RGBA)", where)
 
 
 def save_exr(path: str | Path, array: np.ndarray) -> None:
@@ -240,9 +289,17 @@ def save_exr(path: str | Path, array: np.ndarray) -> None:
 
     NaN and infinities are stored as they are.
     """
+    path = Path(path)
+    atomic_write_bytes(path, encode_exr(array, path))
+
+
+def encode_exr(array: np.ndarray, where: str | Path = "<bytes>") -> bytes:
+    """:func:`save_exr` into memory: EXR bytes."""
+    import io
+
     import OpenEXR
 
-    path = Path(path)
+    path = where
     array = _require_array(array, path, "EXR data")
     if array.dtype not in (np.float16, np.float32):
         raise InputError(f"EXR data must be float32 (or float16), got {array.dtype}; float64 is refused "
@@ -256,8 +313,9 @@ def save_exr(path: str | Path, array: np.ndarray) -> None:
     planes = [a] if nch == 1 else [a[..., i] for i in range(nch)]
     channels = {n: np.ascontiguousarray(p) for n, p in zip(_EXR_NAMES[nch], planes, strict=True)}
     header = {"compression": OpenEXR.ZIP_COMPRESSION, "type": OpenEXR.scanlineimage}
-    with atomic_path(path) as tmp:
-        try:
-            OpenEXR.File(header, channels).write(str(tmp))
-        except (RuntimeError, ValueError, TypeError) as e:
-            raise InputError(f"cannot write EXR ({e})", path) from None
+    buf = io.BytesIO()
+    try:
+        OpenEXR.File(header, channels).write(buf)
+    except (RuntimeError, ValueError, TypeError) as e:
+        raise InputError(f"cannot write EXR ({e})", path) from None
+    return buf.getvalue()

@@ -48,6 +48,22 @@ class Renderer:
         """Draw the items; see :class:`RenderOutput` for the maps, units and conventions."""
         return self.backend.render(items, lights=lights, ambient=ambient)
 
+    def set_intrinsics(self, intrinsics: Intrinsics) -> None:
+        """Render with another camera from now on (gl back end; pyrender: a new renderer)."""
+        if hasattr(self.backend, "set_intrinsics"):
+            self.backend.set_intrinsics(intrinsics)
+        elif intrinsics != self.intrinsics:
+            self.backend.close()
+            self.backend = type(self.backend)(intrinsics)
+        self.intrinsics = intrinsics
+
+    def render_view_depth(self, items: list[RenderItem], T_view_cam, half_extent: float, size: int,
+                          near: float, far: float):
+        """Orthographic depth from a view frame (shadow maps); gl back end only."""
+        if not hasattr(self.backend, "render_view_depth"):
+            raise InputError(f"the {self.name} back end renders no orthographic views (shadows need 'gl')")
+        return self.backend.render_view_depth(items, T_view_cam, half_extent, size, near, far)
+
     def forget(self, mesh: RenderMesh) -> None:
         """Drop a mesh's cached GPU buffers."""
         self.backend.forget(mesh)

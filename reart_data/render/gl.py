@@ -108,6 +108,25 @@ def _program() -> int:
     return prog
 
 
+def _framebuffer(width: int, height: int) -> tuple[int, list[int]]:
+    """A framebuffer with the three colour targets (colour, NOCS + z, ids) and a float depth buffer."""
+    fbo = GL.glGenFramebuffers(1)
+    GL.glBindFramebuffer(GL.GL_FRAMEBUFFER, fbo)
+    rbos = list(GL.glGenRenderbuffers(4))
+    for i, fmt in enumerate([GL.GL_RGBA8, GL.GL_RGBA32F, GL.GL_RG32UI]):
+        GL.glBindRenderbuffer(GL.GL_RENDERBUFFER, rbos[i])
+        GL.glRenderbufferStorage(GL.GL_RENDERBUFFER, fmt, width, height)
+        GL.glFramebufferRenderbuffer(GL.GL_FRAMEBUFFER, GL.GL_COLOR_ATTACHMENT0 + i, GL.GL_RENDERBUFFER,
+                                     rbos[i])
+    GL.glBindRenderbuffer(GL.GL_RENDERBUFFER, rbos[3])
+    GL.glRenderbufferStorage(GL.GL_RENDERBUFFER, GL.GL_DEPTH_COMPONENT32F, width, height)
+    GL.glFramebufferRenderbuffer(GL.GL_FRAMEBUFFER, GL.GL_DEPTH_ATTACHMENT, GL.GL_RENDERBUFFER, rbos[3])
+    status = GL.glCheckFramebufferStatus(GL.GL_FRAMEBUFFER)
+    if status != GL.GL_FRAMEBUFFER_COMPLETE:
+        raise RenderSetupError(f"framebuffer incomplete (status 0x{status:x})")
+    return fbo, rbos
+
+
 class _GpuMesh:
     """Buffers of one RenderMesh on the GPU."""
 
@@ -177,26 +196,24 @@ class GLRenderer:
                          "u_base_color", "u_texture", "u_num_lights", "u_light_dir", "u_light_rgb",
                          "u_ambient", "u_ids", "u_has_nocs")
         }
-        self._fbo = GL.glGenFramebuffers(1)
-        GL.glBindFramebuffer(GL.GL_FRAMEBUFFER, self._fbo)
-        self._rbos = GL.glGenRenderbuffers(4)
-        formats = [GL.GL_RGBA8, GL.GL_RGBA32F, GL.GL_RG32UI]
-        for i, fmt in enumerate(formats):
-            GL.glBindRenderbuffer(GL.GL_RENDERBUFFER, self._rbos[i])
-            GL.glRenderbufferStorage(GL.GL_RENDERBUFFER, fmt, W, H)
-            GL.glFramebufferRenderbuffer(GL.GL_FRAMEBUFFER, GL.GL_COLOR_ATTACHMENT0 + i,
-                                         GL.GL_RENDERBUFFER, self._rbos[i])
-        GL.glBindRenderbuffer(GL.GL_RENDERBUFFER, self._rbos[3])
-        GL.glRenderbufferStorage(GL.GL_RENDERBUFFER, GL.GL_DEPTH_COMPONENT32F, W, H)
-        GL.glFramebufferRenderbuffer(GL.GL_FRAMEBUFFER, GL.GL_DEPTH_ATTACHMENT, GL.GL_RENDERBUFFER,
-                                     self._rbos[3])
-        status = GL.glCheckFramebufferStatus(GL.GL_FRAMEBUFFER)
-        if status != GL.GL_FRAMEBUFFER_COMPLETE:
-            raise RenderSetupError(f"framebuffer incomplete (status 0x{status:x})")
+        self._fbo, self._rbos = _framebuffer(W, H)
         self._proj_cv = (intrinsics.gl_projection(near, far) @ T_GL_CV).astype(np.float32)
         self._meshes: dict[int, tuple[RenderMesh, _GpuMesh]] = {}
+        self._view: tuple[int, int, list[int]] | None = None  # (size, fbo, renderbuffers) for view depth
         renderer = GL.glGetString(GL.GL_RENDERER)
         log.info("gl renderer on %s (%s)", renderer.decode() if renderer else "?", context.PLATFORM)
+
+    def set_intrinsics(self, intrinsics: Intrinsics) -> None:
+        """Render with another camera from now on (the framebuffers follow its image size)."""
+        if intrinsics == self.intrinsics:
+            return
+        self._platform.make_current()
+        if intrinsics.size != self.intrinsics.size:
+            GL.glDeleteFramebuffers(1, [self._fbo])
+            GL.glDeleteRenderbuffers(4, self._rbos)
+            self._fbo, self._rbos = _framebuffer(intrinsics.width, intrinsics.height)
+        self.intrinsics = intrinsics
+        self._proj_cv = (intrinsics.gl_projection(self.near, self.far) @ T_GL_CV).astype(np.float32)
 
     def _gpu(self, mesh: RenderMesh) -> _GpuMesh:
         entry = self._meshes.get(mesh.key)
@@ -230,9 +247,14 @@ class GLRenderer:
         GL.glClearBufferuiv(GL.GL_COLOR, 2, np.zeros(4, np.uint32))
         GL.glClearBufferfv(GL.GL_DEPTH, 0, np.ones(1, np.float32))
 
+        self._draw(items, self._proj_cv, lights, ambient)
+        return self._read(W, H)
+
+    def _draw(self, items: list[RenderItem], proj_cv: np.ndarray, lights, ambient,
+              T_view_cam: np.ndarray | None = None) -> None:
         u = self._uniforms
         GL.glUseProgram(self._prog)
-        GL.glUniformMatrix4fv(u["u_proj_cv"], 1, GL.GL_TRUE, self._proj_cv)
+        GL.glUniformMatrix4fv(u["u_proj_cv"], 1, GL.GL_TRUE, proj_cv)
         lights = list(lights)[:MAX_LIGHTS]
         dirs = np.zeros((MAX_LIGHTS, 3), np.float32)
         rgbs = np.zeros((MAX_LIGHTS, 3), np.float32)
@@ -249,6 +271,8 @@ class GLRenderer:
         for item in items:
             gpu = self._gpu(item.mesh)
             T = np.asarray(item.T_cam_obj, dtype=np.float64)
+            if T_view_cam is not None:
+                T = T_view_cam @ T
             normal_cam = np.linalg.inv(T[:3, :3]).T
             GL.glUniformMatrix4fv(u["u_T_cam_obj"], 1, GL.GL_TRUE, T.astype(np.float32))
             GL.glUniformMatrix3fv(u["u_normal_cam"], 1, GL.GL_TRUE, normal_cam.astype(np.float32))
@@ -264,7 +288,46 @@ class GLRenderer:
             GL.glBindVertexArray(gpu.vao)
             GL.glDrawElements(GL.GL_TRIANGLES, gpu.count, GL.GL_UNSIGNED_INT, None)
         GL.glBindVertexArray(0)
-        return self._read(W, H)
+
+    def render_view_depth(self, items: list[RenderItem], T_view_cam: np.ndarray, half_extent: float,
+                          size: int, near: float, far: float) -> np.ndarray:
+        """Orthographic depth of ``items`` seen from a view frame (OpenCV-like: z along the view).
+
+        The square view spans ``[-half_extent, half_extent]`` metres in x and y about the view
+        frame's origin, ``size`` x ``size`` pixels, depth range ``[near, far]`` metres along z.
+        Returns ``(size, size)`` float32 view-frame z (NaN where nothing), row 0 at +y... i.e. the
+        pixel (u, v) centre is at ``x = (u + 0.5) / size * 2e - e``, ``y = (v + 0.5) / size * 2e - e``.
+        Used for shadow maps (the view looks along a light's direction).
+        """
+        self._platform.make_current()
+        fbo = self._view_fbo(size)
+        GL.glBindFramebuffer(GL.GL_FRAMEBUFFER, fbo)
+        GL.glViewport(0, 0, size, size)
+        GL.glDrawBuffers(3, [GL.GL_COLOR_ATTACHMENT0, GL.GL_COLOR_ATTACHMENT1, GL.GL_COLOR_ATTACHMENT2])
+        GL.glEnable(GL.GL_DEPTH_TEST)
+        GL.glDepthFunc(GL.GL_LESS)
+        GL.glClearBufferfv(GL.GL_COLOR, 1, np.array([np.nan] * 4, np.float32))
+        GL.glClearBufferfv(GL.GL_DEPTH, 0, np.ones(1, np.float32))
+        e = float(half_extent)
+        # clip <- OpenCV-like view: x/e, y flipped (GL y up; rows are read back top-first), z -> [-1, 1]
+        proj = np.array([[1 / e, 0, 0, 0], [0, -1 / e, 0, 0],
+                         [0, 0, 2 / (far - near), -(far + near) / (far - near)], [0, 0, 0, 1]], np.float32)
+        self._draw(items, proj, (), (0.0, 0.0, 0.0), T_view_cam=np.asarray(T_view_cam, np.float64))
+        geom = np.empty((size, size, 4), np.float32)
+        GL.glPixelStorei(GL.GL_PACK_ALIGNMENT, 1)
+        GL.glReadBuffer(GL.GL_COLOR_ATTACHMENT1)
+        _raw_read_pixels(0, 0, size, size, GL.GL_RGBA, GL.GL_FLOAT, geom.ctypes.data_as(ctypes.c_void_p))
+        return np.ascontiguousarray(geom[::-1, :, 3])
+
+    def _view_fbo(self, size: int) -> int:
+        if self._view is not None and self._view[0] == size:
+            return self._view[1]
+        if self._view is not None:
+            GL.glDeleteFramebuffers(1, [self._view[1]])
+            GL.glDeleteRenderbuffers(4, self._view[2])
+        fbo, rbos = _framebuffer(size, size)
+        self._view = (size, fbo, rbos)
+        return fbo
 
     def _read(self, W: int, H: int) -> RenderOutput:
         GL.glPixelStorei(GL.GL_PACK_ALIGNMENT, 1)
@@ -297,5 +360,8 @@ class GLRenderer:
         self._meshes.clear()
         GL.glDeleteFramebuffers(1, [self._fbo])
         GL.glDeleteRenderbuffers(4, self._rbos)
+        if self._view is not None:
+            GL.glDeleteFramebuffers(1, [self._view[1]])
+            GL.glDeleteRenderbuffers(4, self._view[2])
         context.release_platform(self._platform)
         self._platform = None

@@ -1,0 +1,141 @@
+"""Compositing rendered objects into a real RGB-D frame.
+
+- Occlusion: an object pixel replaces the background only where the rendered surface is nearer
+  than the real depth by more than ``-margin_m`` (real depth is noisy by millimetres); where the
+  real depth is missing the object wins; pixels of the desk plane itself never hide an object
+  (no speckle at the contact).
+- Depth: real depth, with the rendered depth where an object is visible; rendered pixels can get
+  a depth-sensor model (noise growing with distance, disparity quantisation, dropped pixels at
+  silhouettes and grazing angles); off for label tests.
+- Colour: objects over the background with a soft edge (masks stay hard); shadows of the objects
+  darken the real background (a shadow map along the strongest light).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+
+@dataclass
+class CompositeParams:
+    margin_m: float = 0.01             # a real pixel hides an object only if nearer by more than this
+    desk_band_m: float = 0.012         # real pixels this close to the desk plane never hide objects
+    edge_sigma_px: float = 0.7         # softness of the colour edge
+    shadows: bool = True
+    shadow_strength: float = 0.65      # darkening of a fully shadowed pixel, times the light's share
+    shadow_map_px: int = 512
+    shadow_bias_m: float = 0.004
+
+
+@dataclass
+class SensorParams:
+    """A RealSense/Kinect-like depth model for rendered pixels (all lengths in metres)."""
+
+    enabled: bool = True
+    sigma_m: float = 0.0008            # noise at 1 m ...
+    sigma_per_m2: float = 0.0012       # ... plus this times z^2
+    baseline_m: float = 0.05           # disparity quantisation: dz = z^2 / (f b) * subpixel
+    subpixel: float = 0.08
+    edge_drop: float = 0.5             # probability of dropping a pixel at a depth edge
+    edge_jump_m: float = 0.02
+    grazing_deg: float = 78.0          # pixels seen more obliquely than this are dropped
+    dropout: float = 0.002             # random dropped pixels
+
+
+def desk_pixels(points_cam: np.ndarray, normal: np.ndarray, offset: float, band_m: float) -> np.ndarray:
+    """(H, W) mask of real pixels lying on the desk plane ``n . x + d = 0`` (within ``band_m``)."""
+    dist = points_cam @ np.asarray(normal, float) + float(offset)
+    return np.abs(dist) < band_m
+
+
+def visible_mask(render_depth: np.ndarray, real_depth: np.ndarray, on_desk: np.ndarray | None,
+                 margin_m: float) -> np.ndarray:
+    """Rendered pixels not hidden by real things in front (see the module docstring)."""
+    drawn = np.isfinite(render_depth)
+    real_missing = ~np.isfinite(real_depth)
+    with np.errstate(invalid="ignore"):
+        in_front = render_depth <= real_depth + margin_m
+    vis = drawn & (real_missing | in_front)
+    if on_desk is not None:
+        vis |= drawn & on_desk
+    return vis
+
+
+def blend_colour(rgb_obj: np.ndarray, rgb_bg: np.ndarray, visible: np.ndarray, sigma_px: float) -> np.ndarray:
+    """Objects over the background; object pixels at the silhouette are mixed with the background."""
+    out = rgb_bg.copy()
+    if not visible.any():
+        return out
+    alpha = visible.astype(np.float32)
+    if sigma_px > 0:
+        alpha = cv2.GaussianBlur(alpha, (0, 0), sigma_px)
+        alpha = np.where(visible, np.clip(alpha * 2.0 - 0.0, 0.5, 1.0), 0.0)
+    a = alpha[visible][:, None]
+    out[visible] = np.clip(np.rint(a * rgb_obj[visible] + (1 - a) * rgb_bg[visible]), 0, 255).astype(np.uint8)
+    return out
+
+
+def light_view(direction: np.ndarray, center: np.ndarray, radius: float) -> np.ndarray:
+    """``T_view_cam`` of an orthographic view looking along ``direction`` at ``center`` (camera frame),
+    its origin ``2 radius`` before the centre."""
+    z = np.asarray(direction, float)
+    z /= np.linalg.norm(z)
+    x = np.cross([0.0, 1.0, 0.0] if abs(z[1]) < 0.9 else [1.0, 0.0, 0.0], z)
+    x /= np.linalg.norm(x)
+    y = np.cross(z, x)
+    R = np.stack([x, y, z])  # rows: view axes in the camera frame
+    T = np.eye(4)
+    T[:3, :3] = R
+    T[:3, 3] = -R @ (np.asarray(center, float) - 2.0 * radius * z)
+    return T
+
+
+def shadow_mask(points_cam: np.ndarray, shadow_depth: np.ndarray, T_view_cam: np.ndarray,
+                half_extent: float, bias_m: float) -> np.ndarray:
+    """(H, W) float in [0, 1]: which points are hidden from the light by the shadow-map occluders."""
+    H, W = points_cam.shape[:2]
+    size = shadow_depth.shape[0]
+    p = points_cam.reshape(-1, 3) @ T_view_cam[:3, :3].T + T_view_cam[:3, 3]
+    u = (p[:, 0] + half_extent) / (2 * half_extent) * size - 0.5
+    v = (p[:, 1] + half_extent) / (2 * half_extent) * size - 0.5
+    ui, vi = np.rint(u).astype(np.int64), np.rint(v).astype(np.int64)
+    inside = np.isfinite(p).all(axis=1) & (ui >= 0) & (ui < size) & (vi >= 0) & (vi < size)
+    out = np.zeros(len(p), np.float32)
+    occ = shadow_depth[vi[inside], ui[inside]]
+    with np.errstate(invalid="ignore"):
+        out[inside] = (occ < p[inside, 2] - bias_m).astype(np.float32)
+    return out.reshape(H, W)
+
+
+def sensor_depth(depth: np.ndarray, visible: np.ndarray, fx: float, rng: np.random.Generator,
+                 p: SensorParams) -> np.ndarray:
+    """Depth with the sensor model applied to the ``visible`` rendered pixels (others untouched)."""
+    out = depth.astype(np.float32).copy()
+    if not p.enabled or not visible.any():
+        return out
+    z = out[visible].astype(np.float64)
+    z = z + rng.normal(0.0, 1.0, z.shape) * (p.sigma_m + p.sigma_per_m2 * z * z)
+    step = z * z / (fx * p.baseline_m) * p.subpixel  # disparity quantisation
+    z = np.rint(z / step) * step
+    out[visible] = z.astype(np.float32)
+    drop = np.zeros(depth.shape, bool)
+    # Silhouettes: a jump to a neighbour larger than edge_jump_m.
+    d = np.nan_to_num(depth, nan=0.0)
+    jump = np.zeros(depth.shape, bool)
+    jump[:, 1:] |= np.abs(np.diff(d, axis=1)) > p.edge_jump_m
+    jump[:, :-1] |= np.abs(np.diff(d, axis=1)) > p.edge_jump_m
+    jump[1:, :] |= np.abs(np.diff(d, axis=0)) > p.edge_jump_m
+    jump[:-1, :] |= np.abs(np.diff(d, axis=0)) > p.edge_jump_m
+    drop |= jump & (rng.random(depth.shape) < p.edge_drop)
+    # Grazing angles from the depth gradient: cos(angle) = |n . ray|.
+    gz_y, gz_x = np.gradient(np.where(visible, depth, np.nan).astype(np.float64))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        slope = np.hypot(gz_x, gz_y) * fx / np.maximum(depth, 1e-6)
+        grazing = np.degrees(np.arctan(slope)) > p.grazing_deg
+    drop |= np.nan_to_num(grazing, nan=False).astype(bool)
+    drop |= rng.random(depth.shape) < p.dropout
+    out[visible & drop] = np.nan
+    return out

@@ -1,0 +1,246 @@
+"""Scene -> one rendered, composited, labelled sample (see ``docs/labels.md`` for the fields).
+
+One :class:`SampleMaker` per worker process: it keeps the renderer (one GL context), the loaded
+models and their GPU meshes across samples.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from dataclasses import dataclass, field
+
+import cv2
+import numpy as np
+
+from reart_data.labels import (
+    SCHEMA,
+    Sample,
+    T_cam_nocs,
+    box_2d,
+    box_corners_cam,
+    nocs_pose,
+    scale_T,
+)
+from reart_data.model import ArticulatedModel
+from reart_data.render import Light, Renderer, RenderItem, RenderMesh
+from reart_data.rgbd import RGBDFrame
+from reart_data.transforms import apply, apply_rotation
+
+from .composite import (
+    CompositeParams,
+    SensorParams,
+    blend_colour,
+    desk_pixels,
+    light_view,
+    sensor_depth,
+    shadow_mask,
+    visible_mask,
+)
+from .look import match_brightness, texture_colors
+from .scene import PlacedInstance, Scene
+
+log = logging.getLogger(__name__)
+
+
+@dataclass
+class SampleParams:
+    composite: CompositeParams = field(default_factory=CompositeParams)
+    sensor: SensorParams = field(default_factory=SensorParams)
+    brightness_match: float = 0.0      # 0 = off; else the strength of the pull towards the background
+
+
+def sample_key(index: int) -> str:
+    return f"{index:08d}"
+
+
+class SampleMaker:
+    """Renders and labels scenes; caches models and meshes between calls."""
+
+    def __init__(self, params: SampleParams | None = None, renderer: Renderer | None = None):
+        self.params = params or SampleParams()
+        self._renderer = renderer
+        self._models: dict[str, ArticulatedModel] = {}
+        self._meshes: dict[tuple, list[RenderMesh]] = {}
+
+    # ----------------------------------------------------------------------------- caches
+    def model(self, urdf_path: str) -> ArticulatedModel:
+        if urdf_path not in self._models:
+            self._models[urdf_path] = ArticulatedModel.from_urdf(urdf_path)
+        return self._models[urdf_path]
+
+    def renderer(self, frame: RGBDFrame) -> Renderer:
+        if self._renderer is None:
+            self._renderer = Renderer(frame.intrinsics)
+        else:
+            self._renderer.set_intrinsics(frame.intrinsics)
+        return self._renderer
+
+    def _link_meshes(self, inst: PlacedInstance, link: str, texture: dict | None) -> list[RenderMesh]:
+        tex_key = None if texture is None else repr(sorted(texture.items()))
+        key = (inst.urdf_path, link, tex_key, round(inst.scale, 6) if texture else None)
+        if key not in self._meshes:
+            meshes = []
+            for m in self.model(inst.urdf_path).links[link].meshes:
+                rm = RenderMesh.from_trimesh(m, name=f"{inst.model_id}/{link}")
+                if texture is not None:  # procedural albedo evaluated in metres in the link frame
+                    rm = RenderMesh(rm.vertices, rm.faces, rm.normals,
+                                    colors=texture_colors(rm.vertices * inst.scale, texture), name=rm.name)
+                meshes.append(rm)
+            if len(self._meshes) > 512:  # bound the cache (GPU buffers follow via forget)
+                for old in self._meshes.pop(next(iter(self._meshes))):
+                    if self._renderer is not None:
+                        self._renderer.forget(old)
+            self._meshes[key] = meshes
+        return self._meshes[key]
+
+    def render_items(self, scene: Scene) -> list[RenderItem]:
+        items = []
+        for inst in scene.instances:
+            model = self.model(inst.urdf_path)
+            S = np.diag([inst.scale, inst.scale, inst.scale, 1.0])
+            for link in model.parts:
+                T_cam_obj = inst.T_cam_link[link] @ S
+                for mesh in self._link_meshes(inst, link, scene.textures.get(inst.instance_id)):
+                    items.append(RenderItem(mesh, T_cam_obj, inst.instance_id, model.part_ids[link],
+                                            model.T_nocs_link(link)))
+        return items
+
+    # ------------------------------------------------------------------------------ sample
+    def make(self, scene: Scene, frame: RGBDFrame, desk_plane: tuple[np.ndarray, float] | None,
+             background_info: dict | None = None) -> tuple[Sample, dict[str, float]]:
+        """Render, composite and label ``scene`` over ``frame``.
+
+        ``desk_plane`` is ``(normal, offset)`` of the desk in the camera frame (``n . x + d = 0``,
+        metres) or None. Returns the sample and the time per stage in seconds.
+        """
+        p = self.params
+        times: dict[str, float] = {}
+        rng = np.random.default_rng([scene.seed, 1])
+        t0 = time.perf_counter()
+        renderer = self.renderer(frame)
+        items = self.render_items(scene)
+        lights = tuple(Light(lt.direction, lt.color, lt.intensity) for lt in scene.lights)
+        out = renderer.render(items, lights=lights, ambient=scene.ambient)
+        times["render"] = time.perf_counter() - t0
+
+        t0 = time.perf_counter()
+        real_pts = frame.points()
+        on_desk = None
+        if desk_plane is not None:
+            on_desk = desk_pixels(real_pts, desk_plane[0], desk_plane[1], p.composite.desk_band_m)
+        visible = visible_mask(out.depth, frame.depth, on_desk, p.composite.margin_m)
+        times["composite"] = time.perf_counter() - t0
+
+        t0 = time.perf_counter()
+        background = frame.color
+        if p.composite.shadows and lights and items:
+            background = self._shadowed(renderer, items, lights, scene.ambient, real_pts, frame.color)
+        times["shadows"] = time.perf_counter() - t0
+
+        t0 = time.perf_counter()
+        rgb_obj = out.rgb
+        if p.brightness_match > 0:
+            rgb_obj = match_brightness(rgb_obj, visible, frame.color, p.brightness_match)
+        rgb = blend_colour(rgb_obj, background, visible, p.composite.edge_sigma_px)
+        depth = frame.depth.copy()
+        depth[visible] = out.depth[visible]
+        depth = sensor_depth(depth, visible, frame.intrinsics.fx, rng, p.sensor)
+        instance = np.where(visible, out.instance_id, 0).astype(np.uint16)
+        part = np.where(visible, out.part_id, 0).astype(np.uint16)
+        nocs = np.where(visible[..., None], out.nocs, np.nan).astype(np.float32)
+        times["composite"] += time.perf_counter() - t0
+
+        t0 = time.perf_counter()
+        labels = self.labels(scene, frame, desk_plane, out.instance_id, out.part_id, instance, part,
+                             background_info or {})
+        times["labels"] = time.perf_counter() - t0
+        key = sample_key(scene.sample_index)
+        return Sample(key, rgb, depth, instance, part, nocs, labels), times
+
+    def _shadowed(self, renderer: Renderer, items: list[RenderItem], lights, ambient, real_pts, color):
+        """The background darkened where the objects hide the strongest light."""
+        cp = self.params.composite
+        strongest = max(lights, key=lambda lt: lt.intensity * float(np.mean(lt.color)))
+        pts = np.concatenate([apply(it.T_cam_obj, it.mesh.vertices[:: max(1, len(it.mesh.vertices) // 500)])
+                              for it in items])
+        center = (pts.min(axis=0) + pts.max(axis=0)) / 2
+        radius = max(float(np.linalg.norm(pts - center, axis=1).max()), 0.02) * 1.05
+        T_view_cam = light_view(strongest.direction, center, radius)
+        depth = renderer.render_view_depth(items, T_view_cam, radius, cp.shadow_map_px, 0.0, 4.0 * radius)
+        shadow = shadow_mask(real_pts, depth, T_view_cam, radius, cp.shadow_bias_m)
+        shadow = cv2.GaussianBlur(shadow, (0, 0), 1.5)  # soft edges
+        light = strongest.intensity * float(np.mean(strongest.color))
+        share = light / (light + float(np.mean(ambient)))
+        factor = 1.0 - cp.shadow_strength * share * shadow
+        return np.clip(np.rint(color.astype(np.float32) * factor[..., None]), 0, 255).astype(np.uint8)
+
+    def labels(self, scene: Scene, frame: RGBDFrame, desk_plane, inst_all: np.ndarray, part_all: np.ndarray,
+               inst_vis: np.ndarray, part_vis: np.ndarray, background_info: dict) -> dict:
+        """The label document of one sample (every field in ``docs/labels.md``)."""
+        K = frame.intrinsics
+        doc = {
+            "schema": SCHEMA, "key": sample_key(scene.sample_index), "sample_index": scene.sample_index,
+            "seed": scene.seed,
+            "image": {"width": K.width, "height": K.height}, "K": K.K.tolist(), "depth_scale": 0.001,
+            "background": {"id": scene.background_id, **background_info},
+            "desk_plane": None if desk_plane is None else
+            {"normal": np.asarray(desk_plane[0]).tolist(), "offset": float(desk_plane[1])},
+            "lights": [{"direction": list(lt.direction), "color": list(lt.color), "intensity": lt.intensity}
+                       for lt in scene.lights],
+            "ambient": list(scene.ambient), "tries": scene.tries,
+            "instances": [],
+        }
+        for inst in scene.instances:
+            model = self.model(inst.urdf_path)
+            s = inst.scale
+            m_all = inst_all == inst.instance_id
+            m_vis = inst_vis == inst.instance_id
+            n_all, n_vis = int(m_all.sum()), int(m_vis.sum())
+            T_naocs = T_cam_nocs(inst.T_cam_model, s, model.object_norm.T_nocs_frame)
+            entry = {
+                "id": inst.instance_id, "model_id": inst.model_id, "category": inst.category, "scale": s,
+                "T_cam_model": inst.T_cam_model.tolist(),
+                "naocs": {"center": model.object_norm.center.tolist(), "diagonal": model.object_norm.scale,
+                          "extents": model.object_norm.extents.tolist(), "units": "model"},
+                "naocs_pose": nocs_pose(T_naocs),
+                "bbox_visible": box_2d(m_vis), "pixels_all": n_all, "pixels_visible": n_vis,
+                "visibility": n_vis / n_all if n_all else 0.0,
+                "parts": [], "joints": [],
+            }
+            for link in model.parts:
+                pid = model.part_ids[link]
+                norm = model.part_norms[link]
+                T = T_cam_nocs(inst.T_cam_link[link], s, model.T_nocs_link(link))
+                p_all = int((m_all & (part_all == pid)).sum())
+                p_vis = int((m_vis & (part_vis == pid)).sum())
+                entry["parts"].append({
+                    "part_id": pid, "link": link, "name": link,
+                    "T_cam_link": inst.T_cam_link[link].tolist(),
+                    "nocs": {"center": norm.center.tolist(), "diagonal": norm.scale,
+                             "extents": norm.extents.tolist(), "units": "model"},
+                    "nocs_pose": nocs_pose(T),
+                    "bbox3d_cam": box_corners_cam(T, norm.extents / norm.scale).tolist(),
+                    "pixels_all": p_all, "pixels_visible": p_vis,
+                })
+            q = model.joint_states(inst.joint_state)
+            rest = model.joint_states(model.rest_state())
+            poses_rest = model.link_poses(model.rest_state())
+            for name, joint in model.joints.items():
+                origin_m, axis_m = model.joint_axis_line(name, inst.joint_state)
+                origin_m = origin_m * s
+                unit = s if joint.type == "prismatic" else 1.0
+                T_cm = inst.T_cam_model
+                T_pc_rest = np.linalg.inv(poses_rest[joint.parent]) @ poses_rest[joint.child]
+                entry["joints"].append({
+                    "name": name, "type": joint.type, "parent": joint.parent, "child": joint.child,
+                    "axis_model": axis_m.tolist(), "origin_model": origin_m.tolist(),
+                    "axis_cam": apply_rotation(T_cm, axis_m).tolist(),
+                    "origin_cam": apply(T_cm, origin_m).tolist(),
+                    "state": q.get(name, 0.0) * unit, "rest_state": rest.get(name, 0.0) * unit,
+                    "lower": None if joint.lower is None else joint.lower * unit,
+                    "upper": None if joint.upper is None else joint.upper * unit,
+                    "T_parent_child_rest": scale_T(T_pc_rest, s).tolist(),
+                })
+            doc["instances"].append(entry)
+        return doc
