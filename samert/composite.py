@@ -101,8 +101,10 @@ def shadow_mask(points_cam: np.ndarray, shadow_depth: np.ndarray, T_view_cam: np
     p = points_cam.reshape(-1, 3) @ T_view_cam[:3, :3].T + T_view_cam[:3, 3]
     u = (p[:, 0] + half_extent) / (2 * half_extent) * size - 0.5
     v = (p[:, 1] + half_extent) / (2 * half_extent) * size - 0.5
-    ui, vi = np.rint(u).astype(np.int64), np.rint(v).astype(np.int64)
-    inside = np.isfinite(p).all(axis=1) & (ui >= 0) & (ui < size) & (vi >= 0) & (vi < size)
+    finite = np.isfinite(p).all(axis=1)
+    ui = np.where(finite, np.rint(np.nan_to_num(u)), -1).astype(np.int64)
+    vi = np.where(finite, np.rint(np.nan_to_num(v)), -1).astype(np.int64)
+    inside = finite & (ui >= 0) & (ui < size) & (vi >= 0) & (vi < size)
     out = np.zeros(len(p), np.float32)
     occ = shadow_depth[vi[inside], ui[inside]]
     with np.errstate(invalid="ignore"):

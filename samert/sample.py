@@ -189,6 +189,7 @@ class SampleMaker:
             "lights": [{"direction": list(lt.direction), "color": list(lt.color), "intensity": lt.intensity}
                        for lt in scene.lights],
             "ambient": list(scene.ambient), "tries": scene.tries,
+            "depth_sensor_model": self.params.sensor.enabled,
             "instances": [],
         }
         for inst in scene.instances:
@@ -201,6 +202,7 @@ class SampleMaker:
             entry = {
                 "id": inst.instance_id, "model_id": inst.model_id, "category": inst.category, "scale": s,
                 "T_cam_model": inst.T_cam_model.tolist(),
+                "T_cam_link": {n: np.asarray(T).tolist() for n, T in inst.T_cam_link.items()},
                 "naocs": {"center": model.object_norm.center.tolist(), "diagonal": model.object_norm.scale,
                           "extents": model.object_norm.extents.tolist(), "units": "model"},
                 "naocs_pose": nocs_pose(T_naocs),

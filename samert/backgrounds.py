@@ -1,0 +1,406 @@
+"""The background library: real RGB-D frames, each with its desk analysed and cached.
+
+Layout of a library folder (see ``docs/backgrounds.md``)::
+
+    LIB/library.json                 index: one record per frame (id, K, depth scale, source, hint)
+    LIB/frames/<id>/                 the frame in the ``reart`` layout (reart_data.rgbd.save_frame)
+    LIB/analysis/<id>.<key>.json     the desk (or why there is none), key = hash(depth, K, params, hint)
+
+Every file is written atomically (temp name, then rename), so an interrupted run leaves either the
+old or the new file, never half of one.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import logging
+import re
+import time
+from collections.abc import Iterable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import cv2
+import numpy as np
+from tqdm import tqdm
+
+from reart_data.camera import Intrinsics
+from reart_data.errors import InputError
+from reart_data.image_io import save_color
+from reart_data.io import atomic_write_text
+from reart_data.rgbd import RGBDFrame, list_frames, load_frame, save_frame
+
+from .desk import ALGORITHM_VERSION, Desk, DeskParams, NoDeskError, desk_inliers, find_desk
+
+log = logging.getLogger(__name__)
+
+LIBRARY_FILE = "library.json"
+LIBRARY_FORMAT = "samert.backgrounds/1"
+ANALYSIS_FORMAT = "samert.desk-analysis/1"
+FRAMES_DIR = "frames"
+ANALYSIS_DIR = "analysis"
+LIBRARY_DEPTH_SCALE = 0.0001  # metres per unit of the library's depth.png (0.1 mm; EXR kept exact too)
+
+
+# ------------------------------------------------------------------------------------- library
+@dataclass
+class BackgroundRecord:
+    """One frame of the library. ``K`` is the 3x3 camera matrix (pixels, OpenCV), ``depth_scale``
+    metres per unit of ``frames/<id>/depth.png``; ``source`` the frame's provenance as loaded."""
+
+    id: str
+    name: str
+    path: str                   # relative to the library root
+    width: int
+    height: int
+    K: list[list[float]]
+    depth_scale: float
+    layout: str
+    source: dict = field(default_factory=dict)
+    hint_pixel: list[float] | None = None
+
+    def to_dict(self) -> dict:
+        return dict(self.__dict__)
+
+    @classmethod
+    def from_dict(cls, d: dict) -> BackgroundRecord:
+        try:
+            return cls(id=str(d["id"]), name=str(d["name"]), path=str(d["path"]), width=int(d["width"]),
+                       height=int(d["height"]), K=d["K"], depth_scale=float(d["depth_scale"]),
+                       layout=str(d.get("layout", "")), source=dict(d.get("source") or {}),
+                       hint_pixel=d.get("hint_pixel"))
+        except (KeyError, TypeError, ValueError) as e:
+            raise InputError(f"bad library record ({e!r})") from None
+
+
+class BackgroundLibrary:
+    """A library folder: :attr:`records` in ``library.json`` order."""
+
+    def __init__(self, root: str | Path, records: list[BackgroundRecord] | None = None):
+        self.root = Path(root)
+        self.records: list[BackgroundRecord] = records or []
+
+    @property
+    def index_path(self) -> Path:
+        return self.root / LIBRARY_FILE
+
+    @classmethod
+    def open(cls, root: str | Path, create: bool = False) -> BackgroundLibrary:
+        """Open a library folder (``create``: start an empty one where there is none)."""
+        root = Path(root)
+        idx = root / LIBRARY_FILE
+        if not idx.is_file():
+            if create and (not root.exists() or root.is_dir()):
+                return cls(root, [])
+            raise InputError(f"not a background library (no {LIBRARY_FILE})", root)
+        try:
+            data = json.loads(idx.read_text())
+        except (json.JSONDecodeError, UnicodeDecodeError) as e:
+            raise InputError(f"not valid JSON ({e})", idx) from None
+        if not isinstance(data, dict) or data.get("format") != LIBRARY_FORMAT:
+            raise InputError(f"not a background library index (expected format {LIBRARY_FORMAT!r})", idx)
+        return cls(root, [BackgroundRecord.from_dict(r) for r in data.get("frames", [])])
+
+    def save(self) -> None:
+        data = {"format": LIBRARY_FORMAT, "frames": [r.to_dict() for r in self.records]}
+        atomic_write_text(self.index_path, json.dumps(data, indent=1))
+
+    def ids(self) -> list[str]:
+        return [r.id for r in self.records]
+
+    def record(self, id_: str) -> BackgroundRecord:
+        for r in self.records:
+            if r.id == id_:
+                return r
+        raise InputError(f"no frame {id_!r} in the library ({len(self.records)} frames)", self.root)
+
+    def select(self, ids: Iterable[str] | None) -> list[BackgroundRecord]:
+        """Records by id or fnmatch pattern (all when ``ids`` is empty or None)."""
+        import fnmatch
+
+        ids = list(ids or [])
+        if not ids:
+            return list(self.records)
+        out: list[BackgroundRecord] = []
+        for pat in ids:
+            hits = [r for r in self.records if fnmatch.fnmatchcase(r.id, pat)]
+            if not hits:
+                raise InputError(f"no frame matches {pat!r} in the library", self.root)
+            out += [r for r in hits if r not in out]
+        return out
+
+    def load(self, rec: BackgroundRecord | str) -> RGBDFrame:
+        """The frame of a record, read back from the library."""
+        rec = self.record(rec) if isinstance(rec, str) else rec
+        frame = load_frame(self.root / rec.path, "reart")
+        frame.name = rec.id
+        return frame
+
+    def analysis_path(self, id_: str, key: str) -> Path:
+        return self.root / ANALYSIS_DIR / f"{id_}.{key}.json"
+
+
+def _safe_id(text: str) -> str:
+    s = re.sub(r"[^A-Za-z0-9._-]+", "_", text).strip("._-")
+    return s or "frame"
+
+
+@dataclass
+class ImportReport:
+    added: list[str] = field(default_factory=list)
+    skipped: list[tuple[str, str]] = field(default_factory=list)   # (source path, why)
+
+
+def import_backgrounds(src: str | Path, layout: str, into: str | Path, *, pattern: str | None = None,
+                       prefix: str | None = None, intrinsics: str | Path | None = None,
+                       overwrite: bool = False, progress: bool = True) -> ImportReport:
+    """Bring the frames of a capture folder into a library (created if missing).
+
+    Ids are ``<prefix>_<frame name>`` (prefix defaults to the source folder's name). A frame whose
+    id is already there is kept unless ``overwrite``. A frame that does not load is reported and
+    skipped. Frames are stored in the ``reart`` layout: depth.png in 0.1 mm plus an exact depth.exr.
+    """
+    src = Path(src)
+    lib = BackgroundLibrary.open(into, create=True)
+    paths = list_frames(src, layout, pattern)
+    if not paths:
+        raise InputError(f"no {layout!r} frames found" + (f" matching {pattern!r}" if pattern else ""), src)
+    prefix = _safe_id(prefix if prefix is not None else src.resolve().name)
+    report = ImportReport()
+    for path in tqdm(paths, desc="import", unit="frame", disable=not progress):
+        try:
+            frame = load_frame(path, layout, intrinsics=intrinsics)
+        except InputError as e:
+            log.warning("skipped %s", e)
+            report.skipped.append((str(path), e.what))
+            continue
+        id_ = _safe_id(f"{prefix}_{frame.name}" if prefix else frame.name)
+        exists = any(r.id == id_ for r in lib.records)
+        if exists and not overwrite:
+            report.skipped.append((str(path), f"already in the library as {id_}"))
+            continue
+        rel = f"{FRAMES_DIR}/{id_}"
+        scale = LIBRARY_DEPTH_SCALE
+        if np.nanmax(frame.depth, initial=0.0) > 65535 * scale:
+            scale = 0.001
+        save_frame(lib.root / rel, frame, depth_scale=scale, exr=True, overwrite=True)
+        K = frame.intrinsics
+        rec = BackgroundRecord(id=id_, name=frame.name, path=rel, width=K.width, height=K.height,
+                               K=K.K.tolist(), depth_scale=scale, layout=layout, source=frame.source)
+        if exists:
+            lib.records = [rec if r.id == id_ else r for r in lib.records]
+        else:
+            lib.records.append(rec)
+        report.added.append(id_)
+        lib.save()  # after each frame: an interrupted import keeps what it has
+    lib.save()
+    return report
+
+
+# ------------------------------------------------------------------------------------ analysis
+def analysis_key(frame: RGBDFrame, params: DeskParams, hint_pixel=None) -> str:
+    """Hash (hex, 16) of the depth (float32 metres, NaN as 0), K, image size, params, hint and
+    :data:`~samert.desk.ALGORITHM_VERSION`."""
+    h = hashlib.sha256()
+    depth = np.nan_to_num(np.ascontiguousarray(frame.depth, dtype="<f4"), nan=0.0)
+    h.update(depth.tobytes())
+    K = frame.intrinsics
+    meta = {"algorithm": ALGORITHM_VERSION, "K": [K.fx, K.fy, K.cx, K.cy, K.width, K.height],
+            "params": params.to_dict(),
+            "hint": None if hint_pixel is None else [float(v) for v in hint_pixel]}
+    h.update(json.dumps(meta, sort_keys=True).encode())
+    return h.hexdigest()[:16]
+
+
+@dataclass
+class Analysis:
+    """The outcome for one frame: a desk, or why there is none."""
+
+    id: str
+    key: str
+    desk: Desk | None
+    reason: str | None
+    seconds: float
+    cached: bool = False
+
+    @property
+    def ok(self) -> bool:
+        return self.desk is not None
+
+    def to_dict(self) -> dict:
+        return {"format": ANALYSIS_FORMAT, "id": self.id, "key": self.key, "ok": self.ok,
+                "reason": self.reason, "seconds": round(self.seconds, 4),
+                "desk": None if self.desk is None else self.desk.to_dict()}
+
+    @classmethod
+    def from_dict(cls, d: dict) -> Analysis:
+        if d.get("format") != ANALYSIS_FORMAT:
+            raise InputError(f"not a desk analysis (format {d.get('format')!r})")
+        desk = None if d.get("desk") is None else Desk.from_dict(d["desk"])
+        return cls(d["id"], d["key"], desk, d.get("reason"), float(d.get("seconds", 0.0)), cached=True)
+
+
+def analyse_frame(frame: RGBDFrame, params: DeskParams | None = None, hint_pixel=None,
+                  id_: str | None = None) -> Analysis:
+    """Find the desk of one frame; unusable input becomes a reason, never an exception."""
+    params = params or DeskParams()
+    key = analysis_key(frame, params, hint_pixel)
+    t0 = time.perf_counter()
+    try:
+        desk = find_desk(frame, hint_pixel=hint_pixel, params=params)
+        reason = None
+    except InputError as e:
+        desk, reason = None, e.what
+    return Analysis(id_ or frame.name, key, desk, reason, time.perf_counter() - t0)
+
+
+def analyse_record(lib: BackgroundLibrary, rec: BackgroundRecord, params: DeskParams | None = None,
+                   force: bool = False) -> Analysis:
+    """The cached analysis of a library frame, computed and cached (atomically) if missing."""
+    params = params or DeskParams()
+    try:
+        frame = lib.load(rec)
+    except InputError as e:
+        return Analysis(rec.id, "", None, f"cannot load the frame: {e}", 0.0)
+    key = analysis_key(frame, params, rec.hint_pixel)
+    path = lib.analysis_path(rec.id, key)
+    if path.is_file() and not force:
+        try:
+            res = Analysis.from_dict(json.loads(path.read_text()))
+            if res.key == key:
+                return res
+        except (InputError, json.JSONDecodeError, KeyError, TypeError, ValueError) as e:
+            log.warning("%s: unreadable cache entry, recomputing (%s)", path, e)
+    res = analyse_frame(frame, params, rec.hint_pixel, rec.id)
+    atomic_write_text(path, json.dumps(res.to_dict(), indent=1))
+    return res
+
+
+def analyse_library(lib: BackgroundLibrary, params: DeskParams | None = None,
+                    ids: Iterable[str] | None = None, force: bool = False,
+                    progress: bool = True) -> list[Analysis]:
+    """Analyse (or read from the cache) every selected frame; failures are results, not errors."""
+    recs = lib.select(ids)
+    out = []
+    for rec in tqdm(recs, desc="analyse", unit="frame", disable=not progress):
+        res = analyse_record(lib, rec, params, force)
+        if not res.ok:
+            log.info("%s: no usable desk: %s", rec.id, res.reason)
+        out.append(res)
+    return out
+
+
+def load_desk(lib: BackgroundLibrary, id_: str, params: DeskParams | None = None) -> Desk:
+    """The desk of a library frame (from the cache, analysing if needed); NoDeskError if it has none."""
+    res = analyse_record(lib, lib.record(id_), params)
+    if res.desk is None:
+        raise NoDeskError(f"no usable desk: {res.reason}", id_)
+    return res.desk
+
+
+# ------------------------------------------------------------------------------------- drawing
+def _project(K: Intrinsics, pts: np.ndarray) -> np.ndarray:
+    pts = np.asarray(pts, dtype=float)
+    z = np.maximum(pts[..., 2], 1e-6)
+    return np.stack([K.fx * pts[..., 0] / z + K.cx, K.fy * pts[..., 1] / z + K.cy], axis=-1)
+
+
+def _ring_px(desk: Desk, K: Intrinsics, xy: np.ndarray) -> np.ndarray:
+    xy = np.asarray(xy, dtype=float)
+    pts = desk.to_cam(np.c_[xy, np.zeros(len(xy))])
+    return np.round(_project(K, pts) * 4).astype(np.int32)  # 2 bits of sub-pixel precision
+
+
+def draw_desk(frame: RGBDFrame, desk: Desk | None, reason: str | None = None,
+              params: DeskParams | None = None) -> np.ndarray:
+    """An (H, W, 3) uint8 RGB picture of the analysis over the colour image.
+
+    Green tint: the desk's inlier pixels; yellow: the support polygon's outline, cyan: its holes;
+    magenta arrow: the plane normal (15 cm) at the desk origin, with the desk x (red) and y (green)
+    axes; red boxes: obstacles, their footprints on the desk shaded red. Without a desk the reason
+    is written on the image.
+    """
+    img = np.ascontiguousarray(frame.color.copy())
+    K = frame.intrinsics
+    font = cv2.FONT_HERSHEY_SIMPLEX
+    scale = max(0.4, K.width / 1400.0)
+
+    row_h = int(round(18 * scale / 0.45))
+
+    def text(line: str, row: int, color=(255, 255, 255)) -> None:
+        (tw, _), _ = cv2.getTextSize(line, font, scale, 1)
+        y0, y1 = row * row_h, (row + 1) * row_h + 4
+        img[y0:y1, : tw + 12] = (img[y0:y1, : tw + 12] * 0.35).astype(np.uint8)
+        cv2.putText(img, line, (6, (row + 1) * row_h), font, scale, color, 1, cv2.LINE_AA)
+
+    if desk is None:
+        img = (img * 0.6).astype(np.uint8)
+        text(f"{frame.name}: NO DESK", 0, (255, 80, 80))
+        words, line, row = (reason or "").split(), "", 1
+        for w in words:  # wrap the reason
+            if len(line) + len(w) > int(K.width / (11 * scale / 0.45)):
+                text(line, row)
+                line, row = "", row + 1
+            line = f"{line} {w}".strip()
+        if line:
+            text(line, row)
+        return img
+
+    inl = desk_inliers(frame.depth, desk, K, params)
+    tint = np.array([40, 255, 40], np.float32)
+    img[inl] = (0.55 * img[inl] + 0.45 * tint).astype(np.uint8)
+    sh = 2  # shift bits of _ring_px
+    poly = desk.support
+    cv2.polylines(img, [_ring_px(desk, K, np.asarray(poly.exterior.coords))], True, (255, 230, 0), 2,
+                  cv2.LINE_AA, shift=sh)
+    for hole in poly.interiors:
+        cv2.polylines(img, [_ring_px(desk, K, np.asarray(hole.coords))], True, (0, 220, 255), 1,
+                      cv2.LINE_AA, shift=sh)
+    edges = [(0, 1), (1, 2), (2, 3), (3, 0), (4, 5), (5, 6), (6, 7), (7, 4), (0, 4), (1, 5), (2, 6), (3, 7)]
+    if desk.obstacles:
+        shade = img.copy()
+        for ob in desk.obstacles:
+            foot = _ring_px(desk, K, np.asarray(ob.footprint().exterior.coords)[:4])
+            cv2.fillPoly(shade, [foot], (255, 40, 40), cv2.LINE_AA, shift=sh)
+        img = cv2.addWeighted(img, 0.6, shade, 0.4, 0.0)
+    for ob in desk.obstacles:
+        c = np.round(_project(K, desk.to_cam(ob.corners_desk())) * 4).astype(np.int32)
+        for a, b in edges:
+            cv2.line(img, tuple(c[a]), tuple(c[b]), (255, 40, 40), 1, cv2.LINE_AA, shift=sh)
+    o = desk.T_cam_desk[:3, 3]
+    R = desk.T_cam_desk[:3, :3]
+    p0 = np.round(_project(K, o) * 4).astype(np.int32)
+    for axis, col, length in ((R[:, 0], (255, 0, 0), 0.08), (R[:, 1], (0, 200, 0), 0.08),
+                              (desk.normal, (255, 0, 255), 0.15)):
+        p1 = np.round(_project(K, o + length * axis) * 4).astype(np.int32)
+        cv2.arrowedLine(img, tuple(p0), tuple(p1), col, 2, cv2.LINE_AA, shift=sh, tipLength=0.2)
+    n = desk.normal
+    text(f"{frame.name}: desk n=({n[0]:+.2f},{n[1]:+.2f},{n[2]:+.2f}) d={desk.offset:.3f} m", 0)
+    text(f"support {desk.support_area_m2:.2f} m^2, {len(poly.interiors)} holes, "
+         f"{len(desk.obstacles)} obstacles, rms {1000 * desk.inlier_rms_m:.1f} mm", 1)
+    return img
+
+
+def show(lib: BackgroundLibrary, ids: Iterable[str] | None, out: str | Path,
+         params: DeskParams | None = None, progress: bool = True) -> list[Path]:
+    """Draw the analysis of the selected frames to PNGs: ``out`` is a folder (``<id>.png`` in it)
+    or, for one frame, a ``.png`` path."""
+    recs = lib.select(ids)
+    out = Path(out)
+    single = out.suffix.lower() == ".png"
+    if single and len(recs) != 1:
+        raise InputError(f"a .png output takes one frame, {len(recs)} selected (give a folder)", out)
+    written = []
+    for rec in tqdm(recs, desc="show", unit="frame", disable=not progress):
+        res = analyse_record(lib, rec, params)
+        try:
+            frame = lib.load(rec)
+        except InputError as e:
+            log.warning("%s: %s", rec.id, e)
+            continue
+        img = draw_desk(frame, res.desk, res.reason, params)
+        path = out if single else out / f"{rec.id}.png"
+        save_color(path, img)
+        written.append(path)
+    return written
