@@ -30,7 +30,8 @@ def stapler(real_data):
     return str(real_data / "articulated" / "stapler_103299" / "mobility.urdf")
 
 
-def place(maker: SampleMaker, urdf: str, desk, xy, yaw: float, size_m: float, q: dict, iid: int) -> PlacedInstance:
+def place(maker: SampleMaker, urdf: str, desk, xy, yaw: float, size_m: float, q: dict,
+          iid: int) -> PlacedInstance:
     """A model standing on the desk at desk coordinates ``xy`` (no physics: for label tests)."""
     model = maker.model(urdf)
     q = model.clip_state(q)
@@ -151,8 +152,8 @@ def test_reader_names_the_bad_file(background, stapler, tmp_path):
     ds = tmp_path / "ds"
     ds.mkdir()
     (ds / "000000.tar").write_bytes(data)
-    save_manifest(ds, {"shards": [{"name": "000000.tar", "samples": 2, "bytes": len(data), "sha256": "0" * 64}],
-                       "counts": {"samples": 2}})
+    wrong = {"name": "000000.tar", "samples": 2, "bytes": len(data), "sha256": "0" * 64}
+    save_manifest(ds, {"shards": [wrong], "counts": {"samples": 2}})
     assert any("checksum" in p for p in check_manifest(ds))
     assert len(list(iter_samples(ds))) == 2
     manifest = json.loads((ds / "manifest.json").read_text())
