@@ -97,6 +97,13 @@ class JobConfig:
     def to_dict(self) -> dict:
         return dataclasses.asdict(self)
 
+    @classmethod
+    def from_dict(cls, d: dict, src: str | Path = "<config>") -> JobConfig:
+        """Build and validate from a mapping (library paths are taken as they are)."""
+        cfg = _build(cls, d, "", Path(src))
+        _validate(cfg, Path(src))
+        return cfg
+
     def digest(self) -> str:
         """SHA-256 of the canonical config: the job's identity (workers excluded)."""
         d = self.to_dict()
