@@ -201,3 +201,22 @@ def test_bad_mesh_is_refused():
         RenderMesh(np.array([[0, 0, np.nan], [1, 0, 0], [0, 1, 0]]), [[0, 1, 2]], np.zeros((3, 3)))
     with pytest.raises(InputError, match="no faces"):
         RenderMesh(np.zeros((3, 3)), np.zeros((0, 3)), np.zeros((3, 3)))
+
+
+def test_orthographic_view_depth_makes_shadows():
+    """A 10 cm box 5 cm above a floor: the floor points straight under it are shadowed from a
+    light shining down, the others are not (the shadow map of the composite step)."""
+    from samert.composite import light_view, shadow_mask
+
+    box = trimesh.creation.box([0.1, 0.1, 0.1])
+    T_cam_box = make_T(t=[0.0, 0.0, 1.0])  # box centre 1 m ahead; "down" is +z (the camera looks down)
+    item = RenderItem(RenderMesh.from_trimesh(box), T_cam_box)
+    r = Renderer(K, backend="gl")
+    T_view_cam = light_view(np.array([0.0, 0.0, 1.0]), np.array([0.0, 0.0, 1.0]), 0.1)
+    depth = r.render_view_depth([item], T_view_cam, 0.1, 256, 0.0, 0.4)
+    r.close()
+    # The box's near face is at z = 0.95 (camera frame): 0.2 - 0.05 = 0.15 m along the view from its origin.
+    assert np.nanmin(depth) == pytest.approx(0.15, abs=1e-4)
+    floor = np.array([[0.0, 0.0, 1.1], [0.04, -0.04, 1.1], [0.07, 0.0, 1.1], [0.0, -0.2, 1.1]])
+    s = shadow_mask(floor.reshape(1, -1, 3), depth, T_view_cam, 0.1, 0.004)[0]
+    assert s.tolist() == [1.0, 1.0, 0.0, 0.0]

@@ -158,3 +158,21 @@ def test_reader_names_the_bad_file(background, stapler, tmp_path):
     assert len(list(iter_samples(ds))) == 2
     manifest = json.loads((ds / "manifest.json").read_text())
     assert manifest["schema"].startswith("reart-data/manifest")
+
+
+def test_same_scene_same_bytes(background, stapler):
+    """Two makers (fresh caches, fresh GL contexts) give byte-identical shard members."""
+    from reart_data.shards import encode_sample
+
+    frame, desk = background
+    c = np.asarray(desk.support.representative_point().coords[0])
+    out = []
+    for _ in range(2):
+        maker = SampleMaker(SampleParams())  # sensor model on: its noise is seeded by the scene
+        model = maker.model(stapler)
+        inst = place(maker, stapler, desk, c, 0.7, 0.15, {model.movable_joints[0]: 0.3}, 1)
+        sample, _ = maker.make(scene_of([inst], seed=11), frame, (desk.normal, desk.offset))
+        out.append(encode_sample(sample))
+    assert out[0].keys() == out[1].keys()
+    for k in out[0]:
+        assert out[0][k] == out[1][k], f"member {k} differs"
