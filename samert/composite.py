@@ -95,21 +95,20 @@ def light_view(direction: np.ndarray, center: np.ndarray, radius: float) -> np.n
 
 def shadow_mask(points_cam: np.ndarray, shadow_depth: np.ndarray, T_view_cam: np.ndarray,
                 half_extent: float, bias_m: float) -> np.ndarray:
-    """(H, W) float in [0, 1]: which points are hidden from the light by the shadow-map occluders."""
-    H, W = points_cam.shape[:2]
+    """(N,) float32 in {0, 1} for (N, 3) finite camera-frame points: hidden from the light by the
+    shadow-map occluders (1) or not (0)."""
     size = shadow_depth.shape[0]
-    p = points_cam.reshape(-1, 3) @ T_view_cam[:3, :3].T + T_view_cam[:3, 3]
-    u = (p[:, 0] + half_extent) / (2 * half_extent) * size - 0.5
-    v = (p[:, 1] + half_extent) / (2 * half_extent) * size - 0.5
-    finite = np.isfinite(p).all(axis=1)
-    ui = np.where(finite, np.rint(np.nan_to_num(u)), -1).astype(np.int64)
-    vi = np.where(finite, np.rint(np.nan_to_num(v)), -1).astype(np.int64)
-    inside = finite & (ui >= 0) & (ui < size) & (vi >= 0) & (vi < size)
+    R = T_view_cam[:3, :3].astype(np.float32)
+    p = points_cam.astype(np.float32, copy=False) @ R.T + T_view_cam[:3, 3].astype(np.float32)
+    scale = size / (2.0 * half_extent)
+    ui = np.floor((p[:, 0] + half_extent) * scale).astype(np.int64)
+    vi = np.floor((p[:, 1] + half_extent) * scale).astype(np.int64)
+    inside = (ui >= 0) & (ui < size) & (vi >= 0) & (vi < size)
     out = np.zeros(len(p), np.float32)
     occ = shadow_depth[vi[inside], ui[inside]]
     with np.errstate(invalid="ignore"):
-        out[inside] = (occ < p[inside, 2] - bias_m).astype(np.float32)
-    return out.reshape(H, W)
+        out[inside] = occ < p[inside, 2] - bias_m  # NaN (no occluder) compares False
+    return out
 
 
 def sensor_depth(depth: np.ndarray, visible: np.ndarray, fx: float, rng: np.random.Generator,

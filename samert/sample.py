@@ -62,6 +62,8 @@ class SampleMaker:
         self._renderer = renderer
         self._models: dict[str, ArticulatedModel] = {}
         self._meshes: dict[tuple, list[RenderMesh]] = {}
+        self._frame_key: tuple | None = None
+        self._frame_data: dict = {}
 
     # ----------------------------------------------------------------------------- caches
     def model(self, urdf_path: str) -> ArticulatedModel:
@@ -75,6 +77,22 @@ class SampleMaker:
         else:
             self._renderer.set_intrinsics(frame.intrinsics)
         return self._renderer
+
+    def frame_data(self, frame: RGBDFrame, desk_plane) -> dict:
+        """Per-background work done once: camera points, valid pixels, the desk-plane pixel mask."""
+        plane = None
+        if desk_plane is not None:
+            plane = (tuple(np.asarray(desk_plane[0]).tolist()), float(desk_plane[1]))
+        key = (id(frame), frame.name, plane)
+        if key != self._frame_key:
+            pts = frame.points().astype(np.float32)
+            valid = np.isfinite(frame.depth)
+            on_desk = None
+            if plane is not None:
+                on_desk = desk_pixels(pts, plane[0], plane[1], self.params.composite.desk_band_m)
+            self._frame_data = {"frame": frame, "valid": valid, "points": pts[valid], "on_desk": on_desk}
+            self._frame_key = key
+        return self._frame_data
 
     def _link_meshes(self, inst: PlacedInstance, link: str, texture: dict | None) -> list[RenderMesh]:
         tex_key = None if texture is None else repr(sorted(texture.items()))
@@ -125,17 +143,14 @@ class SampleMaker:
         times["render"] = time.perf_counter() - t0
 
         t0 = time.perf_counter()
-        real_pts = frame.points()
-        on_desk = None
-        if desk_plane is not None:
-            on_desk = desk_pixels(real_pts, desk_plane[0], desk_plane[1], p.composite.desk_band_m)
-        visible = visible_mask(out.depth, frame.depth, on_desk, p.composite.margin_m)
+        fd = self.frame_data(frame, desk_plane)
+        visible = visible_mask(out.depth, frame.depth, fd["on_desk"], p.composite.margin_m)
         times["composite"] = time.perf_counter() - t0
 
         t0 = time.perf_counter()
         background = frame.color
         if p.composite.shadows and lights and items:
-            background = self._shadowed(renderer, items, lights, scene.ambient, real_pts, frame.color)
+            background = self._shadowed(renderer, items, lights, scene.ambient, fd, frame.color)
         times["shadows"] = time.perf_counter() - t0
 
         t0 = time.perf_counter()
@@ -158,7 +173,7 @@ class SampleMaker:
         key = sample_key(scene.sample_index)
         return Sample(key, rgb, depth, instance, part, nocs, labels), times
 
-    def _shadowed(self, renderer: Renderer, items: list[RenderItem], lights, ambient, real_pts, color):
+    def _shadowed(self, renderer: Renderer, items: list[RenderItem], lights, ambient, fd: dict, color):
         """The background darkened where the objects hide the strongest light."""
         cp = self.params.composite
         strongest = max(lights, key=lambda lt: lt.intensity * float(np.mean(lt.color)))
@@ -168,8 +183,13 @@ class SampleMaker:
         radius = max(float(np.linalg.norm(pts - center, axis=1).max()), 0.02) * 1.05
         T_view_cam = light_view(strongest.direction, center, radius)
         depth = renderer.render_view_depth(items, T_view_cam, radius, cp.shadow_map_px, 0.0, 4.0 * radius)
-        shadow = shadow_mask(real_pts, depth, T_view_cam, radius, cp.shadow_bias_m)
-        shadow = cv2.GaussianBlur(shadow, (0, 0), 1.5)  # soft edges
+        shadow = np.zeros(color.shape[:2], np.float32)
+        shadow[fd["valid"]] = shadow_mask(fd["points"], depth, T_view_cam, radius, cp.shadow_bias_m)
+        ys, xs = np.nonzero(shadow)
+        if len(xs) == 0:
+            return color
+        y0, y1, x0, x1 = max(ys.min() - 6, 0), ys.max() + 7, max(xs.min() - 6, 0), xs.max() + 7
+        shadow[y0:y1, x0:x1] = cv2.GaussianBlur(shadow[y0:y1, x0:x1], (0, 0), 1.5)  # soft edges
         light = strongest.intensity * float(np.mean(strongest.color))
         share = light / (light + float(np.mean(ambient)))
         factor = 1.0 - cp.shadow_strength * share * shadow

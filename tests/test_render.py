@@ -218,5 +218,5 @@ def test_orthographic_view_depth_makes_shadows():
     # The box's near face is at z = 0.95 (camera frame): 0.2 - 0.05 = 0.15 m along the view from its origin.
     assert np.nanmin(depth) == pytest.approx(0.15, abs=1e-4)
     floor = np.array([[0.0, 0.0, 1.1], [0.04, -0.04, 1.1], [0.07, 0.0, 1.1], [0.0, -0.2, 1.1]])
-    s = shadow_mask(floor.reshape(1, -1, 3), depth, T_view_cam, 0.1, 0.004)[0]
+    s = shadow_mask(floor, depth, T_view_cam, 0.1, 0.004)
     assert s.tolist() == [1.0, 1.0, 0.0, 0.0]
