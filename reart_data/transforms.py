@@ -91,9 +91,11 @@ def matrix_to_rpy(R: np.ndarray) -> np.ndarray:
 
 
 def rotation_angle(R_a: np.ndarray, R_b: np.ndarray) -> float:
-    """Geodesic angle (radians) between two 3x3 rotations."""
-    cos = (np.trace(np.asarray(R_a).T @ np.asarray(R_b)) - 1.0) / 2.0
-    return float(np.arccos(np.clip(cos, -1.0, 1.0)))
+    """Geodesic angle (radians) between two 3x3 rotations (atan2 form: exact near 0 and pi)."""
+    R = np.asarray(R_a, dtype=float).T @ np.asarray(R_b, dtype=float)
+    sin = np.linalg.norm([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]]) / 2.0
+    cos = (np.trace(R) - 1.0) / 2.0
+    return float(np.arctan2(sin, cos))
 
 
 def look_at(eye: np.ndarray, target: np.ndarray, up: np.ndarray = (0.0, 0.0, 1.0)) -> np.ndarray:

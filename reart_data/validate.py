@@ -24,6 +24,7 @@ from .camera import Intrinsics
 from .errors import InputError
 from .labels import Sample, box_2d, joint_motion
 from .shards import check_manifest, read_shard, shard_paths
+from .transforms import rotation_angle
 
 log = logging.getLogger(__name__)
 
@@ -33,8 +34,8 @@ class Thresholds:
     nocs_median_mm: float = 1.0
     nocs_p99_mm: float = 3.0
     nocs_range_tol: float = 1e-3
-    joint_mm: float = 0.5
-    joint_deg: float = 0.05
+    joint_mm: float = 0.05
+    joint_deg: float = 0.01
 
 
 @dataclass
@@ -154,8 +155,7 @@ def check_sample(sample: Sample, report: Report, th: Thresholds, where: str) -> 
             expected = M @ links[j["parent"]] @ _T(j["T_parent_child_rest"])
             got = links[j["child"]]
             dt = float(np.linalg.norm(expected[:3, 3] - got[:3, 3])) * 1000.0
-            cos = (np.trace(expected[:3, :3].T @ got[:3, :3]) - 1) / 2
-            dr = float(np.degrees(np.arccos(np.clip(cos, -1, 1))))
+            dr = float(np.degrees(rotation_angle(expected[:3, :3], got[:3, :3])))
             report.joint_errors.append((dt, dr))
             if dt > th.joint_mm or dr > th.joint_deg:
                 fail(f"{where}: {key} instance {inst['id']} joint {j['name']}: child pose off by "

@@ -89,9 +89,16 @@ class JobWorker:
         self.context = context
         self.out = Path(context["out"])
         self.library = BackgroundLibrary.open(context["background_root"])
+        from .library import ModelEntry
+        from .placement import PlacementParams, ScenePlacer
+
         self.maker = SampleMaker(sample_params(cfg))
+        entries = [ModelEntry(id_, cat, Path(urdf)) for id_, cat, urdf in context["models"]]
+        self.placer = ScenePlacer(entries, PlacementParams.from_config(cfg.placement))
+        self.maker._models = {str(p.entry.urdf): p.model for p in self.placer.prepared()}  # share loads
         self._frames: dict[str, object] = {}
         self._desks: dict[str, object] = {}
+        self._arrangement: tuple[int, object, str] | None = None  # (group start, scene, background id)
 
     def frame_and_desk(self, id_: str):
         from .backgrounds import load_desk
@@ -126,7 +133,95 @@ class JobWorker:
         return ShardResult(index, entry, dict(times), dict(rejected))
 
     def scene(self, index: int, seed: int, shard_start: int):
-        raise NotImplementedError  # wired to samert.placement below
+        """The scene of sample ``index``: a settled arrangement (new for the first sample of its
+        group, else the group's re-placed on this sample's desk when it fits), lights, textures.
+        Returns the scene, its background id and the rejection counts of its placement."""
+        from .job import sample_seed
+        from .look import LightParams, sample_lights, sample_texture
+        from .placement import PlacementError
+
+        cfg = self.cfg
+        k = cfg.placement.images_per_arrangement
+        group = shard_start + (index - shard_start) // k * k
+        rng = np.random.default_rng(seed)
+        ids = self.context["background_ids"]
+        rejected: Counter = Counter()
+        scene = None
+        if group != index and self._arrangement is not None and self._arrangement[0] == group:
+            bg_id = ids[int(rng.integers(len(ids)))]
+            scene = self.replace(self._arrangement[1], self._arrangement[2], bg_id, rng)
+            if scene is None:
+                rejected["re-placement did not fit"] += 1
+        if scene is None:
+            bg_seed = sample_seed(cfg, group) if group != index else seed
+            for attempt in range(len(ids)):
+                g = np.random.default_rng([bg_seed, attempt])
+                bg_id = ids[int(g.integers(len(ids)))]
+                _, desk = self.frame_and_desk(bg_id)
+                try:
+                    scene = self.placer.place(desk, int(g.integers(2**63 - 1)), index, bg_id)
+                    break
+                except PlacementError as e:
+                    rejected[f"no room on {bg_id}"] += 1
+                    log.warning("%s", e)
+            if scene is None:
+                raise InputError(f"sample {index}: no background took a scene")
+            for reason, n in scene.stats.get("rejected", {}).items():
+                rejected[reason] += int(n)
+            self._arrangement = (group, scene, bg_id)
+        scene.sample_index, scene.seed, scene.background_id = index, seed, bg_id
+        lc = cfg.lights
+        scene.lights, scene.ambient = sample_lights(rng, LightParams(
+            count=tuple(lc.count), intensity=tuple(lc.intensity), ambient=tuple(lc.ambient),
+            color_jitter=lc.color_jitter))
+        kinds = tuple(cfg.textures.kinds)
+        scene.textures = {inst.instance_id: sample_texture(rng, kinds) for inst in scene.instances
+                          if kinds and rng.random() < cfg.textures.probability}
+        return scene, bg_id, rejected
+
+    def replace(self, scene, from_id: str, to_id: str, rng: np.random.Generator):
+        """The settled arrangement moved rigidly (yaw + shift in the plane) onto another desk, or
+        None if no tried placement keeps every footprint inside that desk's free region."""
+        import copy
+
+        import shapely
+        from shapely import affinity
+
+        from reart_data.transforms import apply, axis_angle, invert, make_T
+
+        _, desk_a = self.frame_and_desk(from_id)
+        _, desk_b = self.frame_and_desk(to_id)
+        T_a_cam = invert(desk_a.T_cam_desk)
+        prepared = {p.entry.id: p for p in self.placer.prepared()}
+        feet = []
+        for inst in scene.instances:
+            prep = prepared[inst.model_id]
+            pts = apply(T_a_cam @ inst.T_cam_model, prep.collision_points(inst.joint_state, inst.scale))
+            feet.append(shapely.MultiPoint(pts[:, :2]).convex_hull)
+        union = shapely.union_all(feet)
+        center = np.asarray(union.centroid.coords[0])
+        free = desk_b.free_region(self.placer.params.gap_m)
+        if free.is_empty:
+            return None
+        from .placement import _sample_in
+
+        spots = _sample_in(free, 30, rng)
+        for spot in spots:
+            yaw = float(rng.uniform(-np.pi, np.pi))
+            moved = affinity.translate(affinity.rotate(union, yaw, origin=tuple(center), use_radians=True),
+                                       *(spot - center))
+            if not free.contains(moved):
+                continue
+            G = make_T(axis_angle([0, 0, 1], yaw), [0, 0, 0])
+            G[:2, 3] = spot - G[:2, :2] @ center
+            T = desk_b.T_cam_desk @ G @ T_a_cam
+            out = copy.deepcopy(scene)
+            for inst in out.instances:
+                inst.T_cam_model = T @ inst.T_cam_model
+                inst.T_cam_link = {n: T @ L for n, L in inst.T_cam_link.items()}
+            out.stats = dict(out.stats, replaced_from=from_id)
+            return out
+        return None
 
 
 def sample_params(cfg: JobConfig):
@@ -141,5 +236,3 @@ def sample_params(cfg: JobConfig):
         brightness_match=cfg.composite.brightness_match,
     )
 
-
-_ = np  # numpy is used by the placement wiring
