@@ -165,6 +165,8 @@ def _backgrounds(sub: argparse._SubParsersAction) -> None:
 
 # ----------------------------------------------------------------------------------------- main
 def build_parser() -> argparse.ArgumentParser:
+    from . import job_cli  # noqa: F401  (registers the generate and config groups)
+
     parser = argparse.ArgumentParser(prog="samert", description="SAMERT: real desks, mixed-reality data.")
     sub = parser.add_subparsers(dest="group", required=True, metavar="GROUP")
     for add in _GROUPS:
