@@ -76,6 +76,70 @@ def cmd_demo(args: argparse.Namespace) -> int:
     return 0
 
 
+def _export_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("format", choices=("coco", "bop"),
+                   help="coco: instance masks as RLE; bop: BOP scene folders")
+    p.add_argument("dataset", type=Path, help="dataset folder (manifest.json + shards), or one shard .tar")
+    p.add_argument("--out", type=Path, required=True, help="export folder (must be empty or absent)")
+    p.add_argument("--force", action="store_true", help="replace OUT if it holds an earlier export")
+    p.add_argument("--parts", action="store_true",
+                   help="coco: also annotations/parts.json; bop: every part is its own object")
+    p.add_argument("--depth", action="store_true", help="coco: also write depth/<key>.png (uint16 mm)")
+    p.add_argument("--split", default="train", help="bop: split folder name (default train)")
+    p.add_argument("--depth-scale", type=float, default=1.0, help="bop: mm per depth unit (default 1.0)")
+    p.add_argument("--scene-size", type=int, default=1000, help="bop: images per scene folder")
+
+
+def cmd_export(args: argparse.Namespace) -> int:
+    progress = sys.stderr.isatty()
+    if args.format == "coco":
+        from .exports.coco import export_coco
+
+        counts = export_coco(args.dataset, args.out, parts=args.parts, depth=args.depth, force=args.force,
+                             progress=progress)
+    else:
+        from .exports.bop import export_bop
+
+        counts = export_bop(args.dataset, args.out, parts=args.parts, split=args.split,
+                            depth_scale=args.depth_scale, scene_size=args.scene_size, force=args.force,
+                            progress=progress)
+    print(f"wrote {args.out} ({args.format}): " + ", ".join(f"{v} {k}" for k, v in counts.items()))
+    return 0
+
+
+def _eval_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("pred", type=Path,
+                   help="predictions (JSON lines or one JSON document; docs/evaluation.md)")
+    p.add_argument("dataset", type=Path, help="dataset folder (manifest.json + shards), or one shard .tar")
+    p.add_argument("--json", type=Path, help="also write the results as JSON here")
+    p.add_argument("--iou-pose-threshold", type=float, default=0.1,
+                   help="3D IoU a prediction needs to be scored on pose (default 0.1, as NOCS)")
+    p.add_argument("--min-visible-px", type=int, default=1,
+                   help="ground-truth parts with fewer visible pixels are ignored (default 1)")
+    p.add_argument("--classes", choices=("category", "part"), default="category",
+                   help="AP classes: categories, or category/part name")
+    p.add_argument("--only-predicted", action="store_true",
+                   help="score only the samples that have an entry in PRED")
+    p.add_argument("--directed-axes", action="store_true", help="a flipped joint axis counts as 180 deg off")
+
+
+def cmd_eval(args: argparse.Namespace) -> int:
+    import json
+
+    from .evaluate import EvalSettings, evaluate
+    from .io import atomic_write_text
+
+    settings = EvalSettings(iou_pose_threshold=args.iou_pose_threshold, min_visible_px=args.min_visible_px,
+                            classes=args.classes, only_predicted=args.only_predicted,
+                            directed_axes=args.directed_axes)
+    results = evaluate(args.pred, args.dataset, settings, progress=sys.stderr.isatty())
+    print(results.table())
+    if args.json:
+        atomic_write_text(args.json, json.dumps(results.to_dict(), indent=1, sort_keys=True) + "\n")
+        print(f"wrote {args.json}")
+    return 0
+
+
 Command = tuple[str, Callable[[argparse.ArgumentParser], None], Callable[[argparse.Namespace], int]]
 # name -> (help, add_arguments, run); a new subcommand is one more line here.
 COMMANDS: dict[str, Command] = {
@@ -85,6 +149,10 @@ COMMANDS: dict[str, Command] = {
              _show_args, cmd_show),
     "demo": ("render a procedural box with a hinged lid at several joint states (a first look)",
              _demo_args, cmd_demo),
+    "export": ("export a dataset for other trainers: COCO instances (RLE masks) or BOP scene folders",
+               _export_args, cmd_export),
+    "eval": ("score pose predictions against a dataset: AP at rotation / translation / 3D IoU thresholds",
+             _eval_args, cmd_eval),
 }
 
 
