@@ -27,6 +27,24 @@ from .library import load_library, split_models
 log = logging.getLogger(__name__)
 
 
+def detect_layout(folder: str | Path) -> str:
+    """Guess the layout of a capture folder from its files (for ``samert demo --backgrounds``)."""
+    folder = Path(folder)
+    if (folder / "library.json").is_file():
+        return "library"
+    if (folder / "camera_params.json").is_file():
+        return "ucn"
+    if (folder / "camera_LOV.json").is_file():
+        return "ycbv"
+    if any(folder.glob("*/frame.json")):
+        return "reart"
+    for name, pattern in (("tum", "TUM_depth*"), ("nyu", "*.pgm"), ("sun", "SUN_depth*")):
+        if any(folder.glob(pattern)):
+            return name
+    raise InputError("cannot tell the layout of this capture folder; import it with "
+                     "`samert backgrounds import SRC --layout L --into LIB` and pass LIB", folder)
+
+
 def background_library(cfg: JobConfig, progress: bool = True) -> BackgroundLibrary:
     """The job's background library: the folder itself if it is one, else its raw captures
     imported (once, cached by folder, layout and pattern) into a library under the cache."""

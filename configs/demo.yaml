@@ -1,0 +1,15 @@
+# The main job on the bundled assets (make demo). Paths relative to this file.
+seed: 0
+images: 48
+shard_size: 16
+models:
+  library: ../assets/models
+  split: seen
+  unseen_per_category: 1
+backgrounds:
+  library: ../assets/backgrounds
+placement:
+  objects_per_image: [3, 5]
+  images_per_arrangement: 2
+noise:
+  enabled: true
