@@ -26,7 +26,7 @@ class CompositeParams:
     edge_sigma_px: float = 0.7         # softness of the colour edge
     shadows: bool = True
     shadow_strength: float = 0.65      # darkening of a fully shadowed pixel, times the light's share
-    shadow_map_px: int = 512
+    shadow_map_px: int = 256           # 1-3 mm per texel for hand-scale objects
     shadow_bias_m: float = 0.004
 
 

@@ -90,7 +90,9 @@ class SampleMaker:
             on_desk = None
             if plane is not None:
                 on_desk = desk_pixels(pts, plane[0], plane[1], self.params.composite.desk_band_m)
-            self._frame_data = {"frame": frame, "valid": valid, "points": pts[valid], "on_desk": on_desk}
+            rows, cols = np.nonzero(valid)
+            self._frame_data = {"frame": frame, "valid": valid, "points": pts[valid], "on_desk": on_desk,
+                                "valid_rows": rows, "valid_cols": cols, "plane": plane}
             self._frame_key = key
         return self._frame_data
 
@@ -181,10 +183,15 @@ class SampleMaker:
                               for it in items])
         center = (pts.min(axis=0) + pts.max(axis=0)) / 2
         radius = max(float(np.linalg.norm(pts - center, axis=1).max()), 0.02) * 1.05
+        region = self._shadow_region(pts, strongest.direction, fd, color.shape[:2])
+        if region is None:
+            return color
         T_view_cam = light_view(strongest.direction, center, radius)
         depth = renderer.render_view_depth(items, T_view_cam, radius, cp.shadow_map_px, 0.0, 4.0 * radius)
         shadow = np.zeros(color.shape[:2], np.float32)
-        shadow[fd["valid"]] = shadow_mask(fd["points"], depth, T_view_cam, radius, cp.shadow_bias_m)
+        sel = region[fd["valid_rows"], fd["valid_cols"]]
+        shadow[fd["valid_rows"][sel], fd["valid_cols"][sel]] = shadow_mask(
+            fd["points"][sel], depth, T_view_cam, radius, cp.shadow_bias_m)
         ys, xs = np.nonzero(shadow)
         if len(xs) == 0:
             return color
@@ -192,8 +199,38 @@ class SampleMaker:
         shadow[y0:y1, x0:x1] = cv2.GaussianBlur(shadow[y0:y1, x0:x1], (0, 0), 1.5)  # soft edges
         light = strongest.intensity * float(np.mean(strongest.color))
         share = light / (light + float(np.mean(ambient)))
-        factor = 1.0 - cp.shadow_strength * share * shadow
-        return np.clip(np.rint(color.astype(np.float32) * factor[..., None]), 0, 255).astype(np.uint8)
+        factor = 1.0 - cp.shadow_strength * share * shadow[y0:y1, x0:x1, None]
+        out = color.copy()
+        out[y0:y1, x0:x1] = np.clip(np.rint(color[y0:y1, x0:x1] * factor), 0, 255).astype(np.uint8)
+        return out
+
+    def _shadow_region(self, pts: np.ndarray, direction, fd: dict, shape) -> np.ndarray | None:
+        """Image pixels where the objects' shadow can fall: the box around the objects and their
+        projection along the light onto the desk plane (None: the light grazes or misses the desk)."""
+        d = np.asarray(direction, float)
+        d /= np.linalg.norm(d)
+        cand = [pts]
+        if fd["plane"] is not None:
+            n, off = np.asarray(fd["plane"][0]), fd["plane"][1]
+            nd = float(n @ d)
+            if nd > -0.05:  # light travels along or away from the desk: no shadow on it
+                return None
+            lam = -(pts @ n + off) / nd
+            cand.append(pts + lam[:, None] * d)
+        P = np.concatenate(cand)
+        P = P[P[:, 2] > 1e-3]
+        if len(P) == 0:
+            return None
+        K = fd["frame"].intrinsics
+        uv = K.project(P)
+        H, W = shape
+        x0, y0 = np.clip(np.floor(uv.min(axis=0)) - 8, 0, [W, H]).astype(int)
+        x1, y1 = np.clip(np.ceil(uv.max(axis=0)) + 9, 0, [W, H]).astype(int)
+        if x1 <= x0 or y1 <= y0:
+            return None
+        region = np.zeros(shape, bool)
+        region[y0:y1, x0:x1] = True
+        return region
 
     def labels(self, scene: Scene, frame: RGBDFrame, desk_plane, inst_all: np.ndarray, part_all: np.ndarray,
                inst_vis: np.ndarray, part_vis: np.ndarray, background_info: dict) -> dict:
@@ -247,12 +284,14 @@ class SampleMaker:
                 })
             q = model.joint_states(inst.joint_state)
             rest = model.joint_states(model.rest_state())
-            poses_rest = model.link_poses(model.rest_state())
+            poses_q = model.link_poses(inst.joint_state)
+            poses_rest = model.rest_poses
+            T_cm = inst.T_cam_model
             for name, joint in model.joints.items():
-                origin_m, axis_m = model.joint_axis_line(name, inst.joint_state)
-                origin_m = origin_m * s
+                T_model_joint = poses_q[joint.parent] @ joint.T_parent_joint
+                origin_m = T_model_joint[:3, 3] * s
+                axis_m = T_model_joint[:3, :3] @ joint.axis
                 unit = s if joint.type == "prismatic" else 1.0
-                T_cm = inst.T_cam_model
                 T_pc_rest = np.linalg.inv(poses_rest[joint.parent]) @ poses_rest[joint.child]
                 entry["joints"].append({
                     "name": name, "type": joint.type, "parent": joint.parent, "child": joint.child,
