@@ -252,6 +252,10 @@ def analyse_frame(frame: RGBDFrame, params: DeskParams | None = None, hint_pixel
         reason = None
     except InputError as e:
         desk, reason = None, e.what
+    except Exception as e:  # noqa: BLE001 - a batch never dies on one frame; the bug is reported
+        log.exception("%s: the desk analysis failed", id_ or frame.name)
+        return Analysis(id_ or frame.name, "", None, f"analysis failed ({type(e).__name__}: {e})",
+                        time.perf_counter() - t0)
     return Analysis(id_ or frame.name, key, desk, reason, time.perf_counter() - t0)
 
 
@@ -273,7 +277,8 @@ def analyse_record(lib: BackgroundLibrary, rec: BackgroundRecord, params: DeskPa
         except (InputError, json.JSONDecodeError, KeyError, TypeError, ValueError) as e:
             log.warning("%s: unreadable cache entry, recomputing (%s)", path, e)
     res = analyse_frame(frame, params, rec.hint_pixel, rec.id)
-    atomic_write_text(path, json.dumps(res.to_dict(), indent=1))
+    if res.key:  # an unexpected failure (key "") is not cached
+        atomic_write_text(path, json.dumps(res.to_dict(), indent=1))
     return res
 
 
@@ -351,12 +356,14 @@ def draw_desk(frame: RGBDFrame, desk: Desk | None, reason: str | None = None,
     tint = np.array([40, 255, 40], np.float32)
     img[inl] = (0.55 * img[inl] + 0.45 * tint).astype(np.uint8)
     sh = 2  # shift bits of _ring_px
-    poly = desk.support
-    cv2.polylines(img, [_ring_px(desk, K, np.asarray(poly.exterior.coords))], True, (255, 230, 0), 2,
-                  cv2.LINE_AA, shift=sh)
-    for hole in poly.interiors:
-        cv2.polylines(img, [_ring_px(desk, K, np.asarray(hole.coords))], True, (0, 220, 255), 1,
+    n_holes = 0
+    for poly in desk.polygons():
+        cv2.polylines(img, [_ring_px(desk, K, np.asarray(poly.exterior.coords))], True, (255, 230, 0), 2,
                       cv2.LINE_AA, shift=sh)
+        for hole in poly.interiors:
+            n_holes += 1
+            cv2.polylines(img, [_ring_px(desk, K, np.asarray(hole.coords))], True, (0, 220, 255), 1,
+                          cv2.LINE_AA, shift=sh)
     edges = [(0, 1), (1, 2), (2, 3), (3, 0), (4, 5), (5, 6), (6, 7), (7, 4), (0, 4), (1, 5), (2, 6), (3, 7)]
     if desk.obstacles:
         shade = img.copy()
@@ -377,7 +384,9 @@ def draw_desk(frame: RGBDFrame, desk: Desk | None, reason: str | None = None,
         cv2.arrowedLine(img, tuple(p0), tuple(p1), col, 2, cv2.LINE_AA, shift=sh, tipLength=0.2)
     n = desk.normal
     text(f"{frame.name}: desk n=({n[0]:+.2f},{n[1]:+.2f},{n[2]:+.2f}) d={desk.offset:.3f} m", 0)
-    text(f"support {desk.support_area_m2:.2f} m^2, {len(poly.interiors)} holes, "
+    parts = len(desk.polygons())
+    in_parts = f" in {parts} parts" if parts > 1 else ""
+    text(f"support {desk.support_area_m2:.2f} m^2{in_parts}, {n_holes} holes, "
          f"{len(desk.obstacles)} obstacles, rms {1000 * desk.inlier_rms_m:.1f} mm", 1)
     return img
 

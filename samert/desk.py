@@ -7,14 +7,18 @@ point above it. The desk frame (``T_cam_desk`` maps desk to camera) has its orig
 near the centre of the support region, z along ``n`` (up) and x along the camera's x axis
 projected onto the plane (to the right in the image), y = z x x (away from the camera).
 
-How the desk is chosen (see ``docs/backgrounds.md``): planes are found by sequential RANSAC on the
-back-projected depth, refined by weighted least squares with a depth-dependent inlier band, and
-each kept plane is a candidate if it is roughly horizontal (its normal near the rough up
-direction, the image's -y axis tilted by the usual downward look), within reach, and large
-enough. A candidate is the floor, not a desk, if a parallel plane of some size lies 0.35-1.2 m
-above it, or if nothing in view lies below it while the camera is high above it. Of the rest the
+How the desk is chosen (details in ``docs/backgrounds.md``): planes are found by sequential
+RANSAC on the back-projected depth (triangles of nearby pixels, a depth-dependent inlier band),
+each refined on its largest connected inlier region by weighted least squares (Tukey). A plane is
+a candidate if it is roughly horizontal (normal within ``max_tilt_deg`` of the rough up: the
+image's -y axis tilted towards the camera by ``look_down_deg``), the camera is above it, it is
+within reach and large enough. A candidate is the floor if a parallel plane of some size lies
+0.35-1.2 m above it, or if nothing in view lies below it while the camera is high above it;
+candidates at a floor's level or tilted against the main floor are rejected too. Of the rest the
 desk is the one that fills most of the image (pixels, the central half counted twice), unless a
-hint pixel names it.
+hint pixel names it. The support region is the plane's connected inlier region (plus parts of
+the same plane that only things on the desk separate from it); obstacles are the points above
+it, grouped as surfaces and boxed.
 """
 
 from __future__ import annotations
@@ -46,7 +50,7 @@ if TYPE_CHECKING:
 log = logging.getLogger(__name__)
 
 DESK_FORMAT = "samert.desk/1"
-ALGORITHM_VERSION = 1  # bump when find_desk's results change for the same input (part of the cache key)
+ALGORITHM_VERSION = 2  # bump when find_desk's results change for the same input (part of the cache key)
 
 
 class NoDeskError(InputError):
@@ -79,6 +83,10 @@ class DeskParams:
     below_m: float = 0.25                # floor test 2: under this fraction of points this far below
     below_fraction: float = 0.01
     below_min_height_m: float = 0.8      # ... while the camera is this high above it
+    min_above_floor_m: float = 0.2       # a desk's support centroid lies this far above any floor
+    level_deg: float = 12.0              # and its normal within this of the main floor's ...
+    level_floor_min_px: int = 3000       # ... where that floor has this many analysed pixels
+    level_floor_min_m2: float = 0.5      # ... and this area
     close_px: int = 3                    # morphological closing of the inlier mask (analysed pixels)
     min_hole_px: int = 6                 # holes in the support smaller than this are filled
     polygon_epsilon_px: float = 1.0      # contour simplification (analysed pixels)
@@ -90,6 +98,10 @@ class DeskParams:
     obstacle_min_points: int = 15
     obstacle_max_reach_m: float = 0.1    # how far a footprint may grow into the hidden region behind
     obstacle_min_fill: float = 0.6       # a footprint its points fill less than this is split in two
+    join_gap_m: float = 0.3              # join parts of the desk that things on it separate, this close
+    join_min_px: int = 50
+    join_max_chroma: float = 15.0        # ... and look alike (8-bit CIELAB a, b distance ...
+    join_max_lightness: float = 50.0     # ... and L difference, of their medians)
     hint_radius_px: int = 12
     seed: int = 0
 
@@ -157,21 +169,21 @@ class Obstacle:
                    float(d["height"]), int(d.get("n_points", 0)))
 
 
-@dataclass
+@dataclass(eq=False)
 class Desk:
     """A desk found in one frame. See the module docstring for frames and units.
 
-    ``support`` is the connected region of plane inliers the camera sees, as a polygon in desk xy
-    (metres) whose holes are where things stand or the depth is missing; ``obstacles`` are the
-    things standing on it. ``candidates`` lists every plane considered and why it was or was
-    not the desk (for reports).
+    ``support`` is the region of plane inliers the camera sees, as a polygon in desk xy (metres)
+    whose holes are where things stand or the depth is missing (a MultiPolygon where things on
+    the desk cut it into parts); ``obstacles`` are the things standing on it. ``candidates``
+    lists every plane considered and why it was or was not the desk (for reports).
     """
 
     name: str
     normal: np.ndarray                   # (3,) unit, camera frame, pointing up (camera side)
     offset: float                        # d in n . x + d = 0 (metres); the camera's height above it
     T_cam_desk: np.ndarray               # (4, 4)
-    support: Polygon                     # desk xy, metres
+    support: Polygon | MultiPolygon      # desk xy, metres
     obstacles: list[Obstacle] = field(default_factory=list)
     intrinsics: Intrinsics | None = None
     inlier_count: int = 0                # analysed pixels (every stride-th) in the support
@@ -222,8 +234,19 @@ class Desk:
             t = np.where(den < -1e-9, -self.offset / den, np.nan)
         return self.to_desk(rays * t[:, None])[:, :2]
 
+    def polygons(self) -> list[Polygon]:
+        """The support's parts (one polygon each, with holes), largest first."""
+        parts = list(getattr(self.support, "geoms", [self.support]))
+        return sorted((p for p in parts if not p.is_empty), key=lambda p: -p.area)
+
+    def in_support(self, xy: np.ndarray) -> np.ndarray:
+        """Whether desk-frame points (..., 2) (metres) lie in the support region (holes excluded,
+        obstacle footprints not)."""
+        xy = np.asarray(xy, dtype=float)
+        return shapely.contains_xy(self.support, xy[..., 0], xy[..., 1])
+
     def contains(self, xy: np.ndarray, clearance: float = 0.0) -> np.ndarray:
-        """Whether desk-frame points (..., 2) lie in the free support region.
+        """Whether desk-frame points (..., 2) (metres) lie in the free support region.
 
         ``clearance`` (metres) keeps the points that far from the support's outline, its holes
         and the obstacles' footprints.
@@ -233,7 +256,10 @@ class Desk:
         return shapely.contains_xy(region, xy[..., 0], xy[..., 1])
 
     def free_region(self, clearance: float = 0.0) -> Polygon | MultiPolygon:
-        """The support region minus the obstacle footprints, shrunk by ``clearance`` (metres)."""
+        """The support region minus the obstacle footprints, shrunk by ``clearance`` (metres).
+
+        Cached per clearance: build a new Desk rather than editing ``support`` or ``obstacles``.
+        """
         key = round(float(clearance), 6)
         cache = self.__dict__.setdefault("_free_cache", {})
         if key not in cache:
@@ -273,7 +299,6 @@ class Desk:
     # ---- serialisation -------------------------------------------------------------------
     def to_dict(self) -> dict:
         """JSON-serialisable form (lists and floats)."""
-        poly = self.support
         return {
             "format": DESK_FORMAT,
             "name": self.name,
@@ -282,9 +307,10 @@ class Desk:
             "T_cam_desk": np.asarray(self.T_cam_desk, dtype=float).tolist(),
             "support": {
                 "frame": "desk xy, metres",
-                "exterior": np.round(np.asarray(poly.exterior.coords), 6).tolist(),
-                "holes": [np.round(np.asarray(h.coords), 6).tolist() for h in poly.interiors],
-                "area_m2": float(poly.area),
+                "polygons": [{"exterior": np.asarray(p.exterior.coords).tolist(),
+                              "holes": [np.asarray(h.coords).tolist() for h in p.interiors]}
+                             for p in self.polygons()],
+                "area_m2": float(self.support.area),
             },
             "obstacles": [o.to_dict() for o in self.obstacles],
             "intrinsics": None if self.intrinsics is None else self.intrinsics.to_dict(),
@@ -306,7 +332,7 @@ class Desk:
             normal=np.asarray(d["plane"]["normal"], dtype=float),
             offset=float(d["plane"]["offset"]),
             T_cam_desk=np.asarray(d["T_cam_desk"], dtype=float),
-            support=Polygon(s["exterior"], s["holes"]),
+            support=_support_from(s["polygons"]),
             obstacles=[Obstacle.from_dict(o) for o in d.get("obstacles", [])],
             intrinsics=None if K is None else Intrinsics(K["fx"], K["fy"], K["cx"], K["cy"],
                                                          K["width"], K["height"]),
@@ -316,6 +342,13 @@ class Desk:
             candidates=list(d.get("candidates", [])),
             params_key=d.get("params_key", ""),
         )
+
+
+def _support_from(polys: list[dict]) -> Polygon | MultiPolygon:
+    parts = [Polygon(p["exterior"], p.get("holes", [])) for p in polys]
+    if not parts:
+        return Polygon()
+    return parts[0] if len(parts) == 1 else MultiPolygon(parts)
 
 
 # ---- plane finding ------------------------------------------------------------------------------
@@ -374,9 +407,9 @@ def _check_frame(frame: RGBDFrame) -> tuple[np.ndarray, Intrinsics, str]:
     if color is not None and np.asarray(color).shape[:2] != (h, w):
         cw, ch = np.asarray(color).shape[1], np.asarray(color).shape[0]
         raise InputError(f"colour is {cw}x{ch} but the depth is {w}x{h}", name)
-    if not (0.0 < K.cx < w and 0.0 < K.cy < h):
-        raise InputError(f"principal point ({K.cx:.1f}, {K.cy:.1f}) lies outside the {w}x{h} image "
-                         "(intrinsics for another image size?)", name)
+    if not (0.25 * w < K.cx < 0.75 * w and 0.25 * h < K.cy < 0.75 * h):
+        raise InputError(f"principal point ({K.cx:.1f}, {K.cy:.1f}) is far from the centre of the {w}x{h} "
+                         "image (intrinsics of another image size?)", name)
     return depth.astype(np.float32, copy=False), K, name
 
 
@@ -445,7 +478,7 @@ def _hypotheses(P: np.ndarray, valid: np.ndarray, band: np.ndarray, params: Desk
     return out
 
 
-def _refine(P, z, valid, band, n, d, params: DeskParams, seed_mask=None):
+def _refine(P, valid, band, n, d, params: DeskParams, seed_mask=None):
     """Refine (n, d) on its largest connected inlier component (or the one at seed_mask)."""
     comp = None
     for it in range(4):
@@ -523,15 +556,26 @@ def _judge(planes: list[_Plane], params: DeskParams) -> None:
         else:
             if pl.below < params.below_fraction and pl.d > params.below_min_height_m:
                 pl.verdict = (f"floor (nothing in view below it, camera {pl.d:.2f} m above it)")
-    # Pieces of a floor (a warped floor gives several planes): parallel and near a floor's height.
+    # Nothing stands lower than the floor: a plane whose support lies at or under a floor's height
+    # is a piece of that floor (a warped floor gives several planes) or a spurious fit.
     floors = [q for q in planes if q.verdict.startswith("floor")]
     for pl in planes:
         if pl.verdict != "candidate":
             continue
         for q in floors:
-            if q.n @ pl.n >= cos_par and abs(q.d - pl.d) < lo:
-                pl.verdict = f"part of the floor (parallel, {abs(q.d - pl.d):.2f} m from a floor plane)"
+            above = float(q.n @ pl.centroid + q.d)
+            if above < params.min_above_floor_m:
+                pl.verdict = f"at the floor's level ({above:+.2f} m above a floor plane)"
                 break
+    # Desks are level: against the main floor in view (the floor plane of most pixels, if it is
+    # large enough to trust) a desk tilts by a few degrees at most.
+    big = [q for q in floors if q.pixels >= params.level_floor_min_px and q.area >= params.level_floor_min_m2]
+    if big:
+        q = max(big, key=lambda f: f.pixels)
+        for pl in planes:
+            tilt = float(np.degrees(np.arccos(np.clip(q.n @ pl.n, -1.0, 1.0))))
+            if pl.verdict == "candidate" and tilt > params.level_deg:
+                pl.verdict = f"not level ({tilt:.0f} deg from the floor's normal)"
 
 
 def find_desk(frame: RGBDFrame, hint_pixel: tuple[float, float] | None = None,
@@ -573,7 +617,7 @@ def find_desk(frame: RGBDFrame, hint_pixel: tuple[float, float] | None = None,
 
     planes: list[_Plane] = []
     for n, d in hyps:
-        res = _refine(P, z, valid, band, n, d, params)
+        res = _refine(P, valid, band, n, d, params)
         if res is None:
             continue
         n, d, comp, inl = res
@@ -595,7 +639,7 @@ def find_desk(frame: RGBDFrame, hint_pixel: tuple[float, float] | None = None,
     _judge(planes, params)
 
     if seed_mask is not None:
-        chosen = _choose_by_hint(planes, P, z, valid, band, params, seed_mask, rays, K, s, name)
+        chosen = _choose_by_hint(planes, P, valid, band, params, seed_mask, rays, K, s, name)
     else:
         cands = [pl for pl in planes if pl.verdict == "candidate"]
         if not cands:
@@ -603,35 +647,58 @@ def find_desk(frame: RGBDFrame, hint_pixel: tuple[float, float] | None = None,
                                 for pl in sorted(planes, key=lambda q: -q.pixels)[:4])
             raise NoDeskError(f"no desk among {len(planes)} planes ({reasons})", name)
         chosen = max(cands, key=lambda q: q.score)
-    chosen.verdict = "desk"
-    return _build_desk(name, chosen, planes, P, rays, valid, band, params, K, s, hint_pixel)
+        chosen.verdict = "desk"
+    color = getattr(frame, "color", None)
+    color = np.asarray(color) if color is not None and np.asarray(color).ndim == 3 else None
+    return _build_desk(name, chosen, planes, P, rays, valid, band, params, K, s, hint_pixel, color)
 
 
-def _choose_by_hint(planes, P, z, valid, band, params, seed_mask, rays, K, s, name) -> _Plane:
-    best = None
-    for pl in planes:
-        if pl.d <= 0 or pl.tilt_deg > 90.0:
-            continue
-        res = _refine(P, z, valid, band, pl.n, pl.d, params, seed_mask=seed_mask)
-        if res is None:
-            continue
-        n, d, comp, inl = res
-        if not (comp & seed_mask).any():
-            continue
-        cand = _Plane(n, d, comp, inl)
-        _describe(cand, P, rays, valid, params, K, s)
-        if best is None or cand.pixels > best.pixels:
-            best = cand
+def _choose_by_hint(planes, P, valid, band, params, seed_mask, rays, K, s, name) -> _Plane:
+    """The plane whose support region contains the hint pixel (the nearest to its depth if several).
+
+    Where none of the extracted planes reaches the hint, planes are fitted to the depth around it.
+    The floor and size tests do not apply; the plane must still face up (``max_tilt_deg``).
+    """
+
+    def pick(cands) -> _Plane | None:
+        best, best_key = None, None
+        for n0, d0 in cands:
+            res = _refine(P, valid, band, n0, d0, params, seed_mask=seed_mask)
+            if res is None:
+                continue
+            n, d, comp, inl = res
+            if not (comp & seed_mask).any():
+                continue
+            near = seed_mask & valid
+            resid = float(np.median(np.abs(P[near] @ n + d) / band[near])) if near.any() else 0.0
+            cand = _Plane(n, d, comp, inl)
+            _describe(cand, P, rays, valid, params, K, s)
+            key = (resid > 1.0, -cand.pixels)
+            if best is None or key < best_key:
+                best, best_key = cand, key
+        return best
+
+    best = pick([(pl.n, pl.d) for pl in planes if pl.d > 0])
     if best is None:
-        raise NoDeskError("no plane's support region contains the hint pixel", name)
+        vs, us = np.nonzero(seed_mask)
+        r = 4 * max(1, params.hint_radius_px // s)
+        window = np.zeros_like(valid)
+        window[max(0, vs.min() - r): vs.max() + r + 1, max(0, us.min() - r): us.max() + r + 1] = True
+        local = dataclasses.replace(params, max_planes=3, min_plane_pixels=min(params.min_plane_pixels, 50))
+        best = pick(_hypotheses(P, valid & window, band, local, np.random.default_rng(params.seed)))
+    if best is None:
+        raise NoDeskError("no plane found at the hint pixel (no depth there?)", name)
+    if best.tilt_deg > params.max_tilt_deg:
+        raise NoDeskError(f"the plane at the hint pixel is not horizontal ({best.tilt_deg:.0f} deg from up)",
+                          name)
     best.verdict = "desk (hint)"
     planes.append(best)
     return best
 
 
 def _polygon_from_mask(mask: np.ndarray, n, d, R_dc, o_c, K: Intrinsics, s: int,
-                       params: DeskParams) -> Polygon:
-    """Contours of a component (analysed-pixel mask) -> polygon with holes in desk xy."""
+                       params: DeskParams) -> Polygon | MultiPolygon:
+    """Contours of a region (analysed-pixel mask) -> polygon(s) with holes in desk xy (metres)."""
     m = mask.astype(np.uint8)
     contours, hier = cv2.findContours(m, cv2.RETR_CCOMP, cv2.CHAIN_APPROX_SIMPLE)
     if not contours:
@@ -643,28 +710,79 @@ def _polygon_from_mask(mask: np.ndarray, n, d, R_dc, o_c, K: Intrinsics, s: int,
         den = rays @ n
         den = np.where(den < -1e-6, den, -1e-6)
         p = rays * (-d / den)[:, None]
-        return ((p - o_c) @ R_dc.T)[:, :2] if R_dc is not None else p
+        return ((p - o_c) @ R_dc.T)[:, :2]
 
     hier = hier[0]
-    outers = [i for i in range(len(contours)) if hier[i][3] < 0]
-    outer = max(outers, key=lambda i: cv2.contourArea(contours[i]))
-    holes = [to_xy(contours[i]) for i in range(len(contours))
-             if hier[i][3] == outer and cv2.contourArea(contours[i]) >= params.min_hole_px
-             and len(contours[i]) >= 3]
-    shell = to_xy(contours[outer])
-    poly = Polygon(shell, [h for h in holes if len(h) >= 3])
-    if not poly.is_valid:
-        poly = shapely.make_valid(poly)
-        parts = [g for g in getattr(poly, "geoms", [poly]) if isinstance(g, Polygon)]
-        parts += [p for g in getattr(poly, "geoms", []) if isinstance(g, MultiPolygon) for p in g.geoms]
-        poly = max(parts, key=lambda g: g.area) if parts else Polygon()
-    return shapely.set_precision(poly, 1e-6) if not poly.is_empty else poly
+    polys = []
+    for i in range(len(contours)):
+        if hier[i][3] >= 0 or len(contours[i]) < 3 or cv2.contourArea(contours[i]) < params.min_hole_px:
+            continue
+        holes = [to_xy(contours[j]) for j in range(len(contours))
+                 if hier[j][3] == i and len(contours[j]) >= 3
+                 and cv2.contourArea(contours[j]) >= params.min_hole_px]
+        shell = to_xy(contours[i])
+        if len(shell) < 3:
+            continue
+        poly = Polygon(shell, [h for h in holes if len(h) >= 3])
+        if not poly.is_valid:
+            poly = shapely.make_valid(poly)
+        polys.append(poly)
+    if not polys:
+        return Polygon()
+    geom = unary_union(polys)
+    parts = [g for g in getattr(geom, "geoms", [geom]) if isinstance(g, Polygon) and g.area > 0]
+    geom = parts[0] if len(parts) == 1 else MultiPolygon(parts) if parts else Polygon()
+    return shapely.set_precision(geom, 1e-6) if not geom.is_empty else geom
+
+
+def _join_components(pl: _Plane, P, valid, band, params: DeskParams, R_cd, o,
+                     lab_img: np.ndarray | None = None) -> np.ndarray:
+    """The support mask: the plane's main component plus other components of the same plane that
+    only things standing on it or missing depth separate from it, within ``join_gap_m`` on the desk,
+    and that look like it (median CIELAB chroma within ``join_max_chroma``, lightness within
+    ``join_max_lightness``, where the colour image is given as 8-bit Lab).
+
+    (A bowl and its depth shadow can cut a desk in two in the image; a drop to the floor does not
+    join, as the pixels beyond a desk's edge lie below the plane; a chair seat at the desk's height
+    behind a tall thing on the desk is not the desk's colour.)
+    """
+    n, d = pl.n, pl.d
+    h = P @ n + d
+    inl = valid & (np.abs(h) < band)
+    k, lab, stats = _components(inl, params.close_px)
+    main = np.unique(lab[pl.inliers & (lab > 0)])
+    if k <= 2 or len(main) == 0:
+        return pl.comp
+    bridge = ~valid | ((h > band) & (h < params.obstacle_max_height_m))
+    kj, labj = cv2.connectedComponents(((lab > 0) | bridge).astype(np.uint8), connectivity=8)
+    reach = np.unique(labj[np.isin(lab, main)])
+    others = [c for c in range(1, k) if c not in main and stats[c, cv2.CC_STAT_AREA] >= params.join_min_px]
+    out = pl.comp.copy()
+    if not others:
+        return out
+    main_mask = np.isin(lab, main) & inl
+    main_xy = ((P[main_mask] - o) @ R_cd)[::3, :2]
+    tree = cKDTree(main_xy)
+    main_col = None if lab_img is None else np.median(lab_img[main_mask], axis=0)
+    for c in others:
+        m = lab == c
+        if not np.isin(labj[m], reach).any():
+            continue
+        if main_col is not None:
+            col = np.median(lab_img[m & inl], axis=0)
+            if (np.linalg.norm(col[1:] - main_col[1:]) > params.join_max_chroma
+                    or abs(col[0] - main_col[0]) > params.join_max_lightness):
+                continue
+        xy = ((P[m & inl] - o) @ R_cd)[::3, :2]
+        gap = tree.query(xy, k=1, distance_upper_bound=params.join_gap_m)[0].min() if len(xy) else np.inf
+        if gap <= params.join_gap_m:
+            out |= m
+    return out
 
 
 def _build_desk(name, pl: _Plane, planes, P, rays, valid, band, params: DeskParams, K: Intrinsics, s,
-                hint_pixel) -> Desk:
+                hint_pixel, color: np.ndarray | None) -> Desk:
     n, d = pl.n, pl.d
-    sel = pl.inliers
     # Desk frame axes: z = n, x = camera x projected onto the plane, y = z x x.
     ex = np.array([1.0, 0.0, 0.0])
     x = ex - (ex @ n) * n
@@ -673,19 +791,32 @@ def _build_desk(name, pl: _Plane, planes, P, rays, valid, band, params: DeskPara
     x /= np.linalg.norm(x)
     y = np.cross(n, x)
     R_cd = np.stack([x, y, n], axis=1)          # desk axes in camera frame
-    c = P[sel].mean(axis=0)
+    c = P[pl.inliers].mean(axis=0)
     o = c - (c @ n + d) * n                     # provisional origin on the plane
-    support = _polygon_from_mask(pl.comp, n, d, R_cd.T, o, K, s, params)
+    lab_img = None
+    if color is not None:
+        lab_img = cv2.cvtColor(np.ascontiguousarray(color[::s, ::s]), cv2.COLOR_RGB2LAB).astype(np.float32)
+    region = _join_components(pl, P, valid, band, params, R_cd, o, lab_img)
+    sel = region & valid & (np.abs(P @ n + d) < band)
+    support = _polygon_from_mask(region, n, d, R_cd.T, o, K, s, params)
     if support.is_empty:
         raise NoDeskError("the desk's support region is empty", name)
+    resid = (P[sel] @ n + d)
+    obstacles = _obstacles(P, rays, valid, band, n, d, R_cd, o, support, params)
+    if obstacles and isinstance(support, MultiPolygon):
+        # Joined parts that lie inside things (the bottom of a bowl or a cup) are not support.
+        blocked = unary_union([ob.footprint() for ob in obstacles])
+        parts = sorted(support.geoms, key=lambda g: -g.area)
+        keep = [parts[0]] + [g for g in parts[1:] if g.intersection(blocked).area < 0.5 * g.area]
+        support = keep[0] if len(keep) == 1 else MultiPolygon(keep)
+    # Move the origin to the support's centre (or a point inside it where the centre is not).
     ctr = support.centroid if support.contains(support.centroid) else support.representative_point()
     shift = np.array([ctr.x, ctr.y])
     support = affinity.translate(support, -float(shift[0]), -float(shift[1]))
+    dx, dy = float(shift[0]), float(shift[1])
+    obstacles = [dataclasses.replace(ob, center=(ob.center[0] - dx, ob.center[1] - dy)) for ob in obstacles]
     o = o + R_cd @ np.r_[shift, 0.0]
     T_cam_desk = make_T(R_cd, o)
-
-    resid = (P[sel] @ n + d)
-    obstacles = _obstacles(P, rays, valid, band, n, d, R_cd, o, support, params)
     return Desk(
         name=name, normal=n, offset=float(d), T_cam_desk=T_cam_desk, support=support,
         obstacles=obstacles, intrinsics=K, inlier_count=int(sel.sum()),
@@ -696,7 +827,7 @@ def _build_desk(name, pl: _Plane, planes, P, rays, valid, band, params: DeskPara
     )
 
 
-def _obstacles(P, rays, valid, band, n, d, R_cd, o, support: Polygon, params: DeskParams) -> list[Obstacle]:
+def _obstacles(P, rays, valid, band, n, d, R_cd, o, support, params: DeskParams) -> list[Obstacle]:
     """Things standing on the desk: points above the plane over the support outline, as boxes.
 
     Points are grouped as surfaces in the image (neighbours whose depths differ by under
@@ -750,8 +881,10 @@ def _obstacles(P, rays, valid, band, n, d, R_cd, o, support: Polygon, params: De
 
 def _fill(points: np.ndarray, rect_area: float, cell: float) -> float:
     """Fraction of a rectangle's area covered by the grid cells (side ``cell``) the points occupy."""
-    ij = np.unique(np.floor(points / cell).astype(np.int64), axis=0)
-    return min(1.0, len(ij) * cell * cell / max(rect_area, cell * cell))
+    ij = np.floor(points / cell).astype(np.int64)
+    ij -= ij.min(axis=0)
+    cells = len(np.unique(ij[:, 0] * (int(ij[:, 1].max()) + 1) + ij[:, 1]))
+    return min(1.0, cells * cell * cell / max(rect_area, cell * cell))
 
 
 def _boxes(foot: np.ndarray, shadow: np.ndarray, heights: np.ndarray, params: DeskParams,
