@@ -4,7 +4,8 @@ VENV ?= .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 REAL ?= $(abspath ../shared/real)
-OUT ?= out/demo
+BACKGROUNDS ?=
+OUT ?= $(if $(BACKGROUNDS),out/demo-$(notdir $(abspath $(BACKGROUNDS))),out/demo)
 export REART_REAL_DATA ?= $(if $(wildcard $(REAL)),$(REAL),)
 
 .PHONY: setup demo test bench lint clean
@@ -15,17 +16,19 @@ $(STAMP): pyproject.toml scripts/install-system-deps.sh
 	bash scripts/install-system-deps.sh
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install -q --upgrade pip
-	$(PY) -m pip install -q -e '.[dev]'
+	$(PY) -m pip install -q -e '.[dev,ray,model]'
 	touch $(STAMP)
 
 demo: $(STAMP)
-	$(VENV)/bin/reart-data demo --out $(OUT)
+	$(VENV)/bin/samert demo --out $(OUT) $(if $(BACKGROUNDS),--backgrounds $(BACKGROUNDS))
 
 test: $(STAMP)
 	$(PY) -m pytest -q $(PYTEST_ARGS)
 
 bench: $(STAMP)
-	$(PY) bench/render.py
+	$(PY) bench/render.py --platforms egl,osmesa
+	$(PY) bench/sample.py
+	$(PY) bench/generate.py
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check .
