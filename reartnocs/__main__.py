@@ -1,0 +1,5 @@
+"""``python -m reartnocs`` = the ``reartnocs`` command."""
+
+from .cli import main
+
+raise SystemExit(main())

@@ -1,0 +1,373 @@
+"""Part poses from NOCS -> camera correspondences, and their kinematically constrained refinement.
+
+A part pose is a similarity ``p_cam = s R p' + t`` from the part's NPCS (unitless) to the OpenCV
+camera frame (metres): ``R`` (3, 3) rotation, ``t`` (3,) metres, ``s`` metres per NOCS unit (the
+labels' ``nocs_pose``). Per part, :func:`ransac_similarity` fits it to the points' (predicted)
+NOCS coordinates and their back-projected camera points with RANSAC over minimal 4-point
+Umeyama fits, then refits on the inliers.
+
+:func:`refine_kinematic` then follows A-NCSH's pose optimisation with kinematic constraints
+(Li et al., CVPR 2020) by nonlinear least squares (``scipy.optimize.least_squares``) over every
+part's pose at once: the data term is each part's inlier residuals ``s R p' + t - p`` divided by
+the part's size ``s`` and by ``sqrt(n)`` (every part weighs the same whatever its point count);
+the constraints, for a joint between a parent and a child part with unit axis ``u`` given in the
+NPCS (every part's NPCS has the orientation of the model frame at rest, so ``u`` is the same in
+both):
+
+- revolute: both parts agree on the joint axis in the camera, ``R_parent u = R_child u``;
+- prismatic: the parts share a rotation, ``R_parent = R_child``.
+
+Each constraint residual is multiplied by ``weight`` (unitless, like the data term).
+:func:`refine_checked` drops the constraints that contradict the data (a wrong predicted tree or
+axis), and :func:`estimate_parts` runs the whole chain on one instance's per-point predictions,
+guessing the kinematic tree (:func:`guess_parents`) when it is not given.
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import least_squares
+from scipy.spatial.transform import Rotation
+
+log = logging.getLogger(__name__)
+
+
+@dataclass
+class Similarity:
+    """``p_cam = s R p' + t``: ``R`` (3, 3), ``t`` (3,) metres, ``s`` metres per NOCS unit."""
+
+    R: np.ndarray
+    t: np.ndarray
+    s: float
+
+    def apply(self, p: np.ndarray) -> np.ndarray:
+        """(N, 3) NOCS points -> camera points (metres)."""
+        return self.s * np.asarray(p, float) @ self.R.T + self.t
+
+    def matrix(self) -> np.ndarray:
+        """4x4 similarity matrix."""
+        T = np.eye(4)
+        T[:3, :3] = self.s * self.R
+        T[:3, 3] = self.t
+        return T
+
+    def center(self) -> np.ndarray:
+        """Camera position (metres) of the NOCS centre ``(0.5, 0.5, 0.5)``."""
+        return self.apply(np.full((1, 3), 0.5))[0]
+
+    def as_dict(self) -> dict:
+        return {"R": self.R.tolist(), "t": self.t.tolist(), "s": float(self.s)}
+
+
+def umeyama(src: np.ndarray, dst: np.ndarray, with_scale: bool = True) -> Similarity:
+    """Least-squares similarity ``dst ~ s R src + t`` (Umeyama 1991) for (N, 3) point pairs, N >= 3."""
+    src, dst = np.asarray(src, float), np.asarray(dst, float)
+    mu_s, mu_d = src.mean(0), dst.mean(0)
+    a, b = src - mu_s, dst - mu_d
+    cov = b.T @ a / len(src)
+    U, D, Vt = np.linalg.svd(cov)
+    S = np.eye(3)
+    if np.linalg.det(U) * np.linalg.det(Vt) < 0:
+        S[2, 2] = -1
+    R = U @ S @ Vt
+    var = (a**2).sum() / len(src)
+    s = float(np.trace(np.diag(D) @ S) / var) if with_scale and var > 0 else 1.0
+    return Similarity(R, mu_d - s * R @ mu_s, s)
+
+
+def residuals(pose: Similarity, nocs: np.ndarray, pts: np.ndarray) -> np.ndarray:
+    """(N,) distances (metres) between ``pose`` applied to NOCS points and camera points."""
+    return np.linalg.norm(pose.apply(nocs) - pts, axis=1)
+
+
+def ransac_similarity(nocs: np.ndarray, pts: np.ndarray, threshold_m: float | None = None,
+                      iterations: int = 128, rng: np.random.Generator | int | None = 0,
+                      threshold_frac: float = 0.05) -> tuple[Similarity, np.ndarray]:
+    """Robust similarity from (N, 3) NOCS points to (N, 3) camera points (metres), N >= 4.
+
+    An inlier is within ``threshold_m`` metres (default: ``threshold_frac`` times the camera
+    points' extent, at least 2 mm). Returns the pose refitted on the best hypothesis' inliers
+    (twice) and the inlier mask.
+    """
+    nocs, pts = np.asarray(nocs, float), np.asarray(pts, float)
+    n = len(nocs)
+    if n < 4:
+        raise ValueError(f"need at least 4 correspondences, got {n}")
+    if threshold_m is None:
+        ext = float(np.linalg.norm(pts.max(0) - pts.min(0)))
+        threshold_m = max(threshold_frac * ext, 0.002)
+    rng = np.random.default_rng(rng)
+    best, best_count = None, -1
+    for _ in range(iterations):
+        idx = rng.choice(n, 4, replace=False)
+        if np.linalg.matrix_rank(nocs[idx] - nocs[idx].mean(0), tol=1e-6) < 2:
+            continue
+        cand = umeyama(nocs[idx], pts[idx])
+        if not np.isfinite(cand.s) or cand.s <= 0:
+            continue
+        inl = residuals(cand, nocs, pts) < threshold_m
+        count = int(inl.sum())
+        if count > best_count:
+            best, best_count = inl, count
+            if count == n:
+                break
+    if best is None or best_count < 4:
+        best = np.ones(n, bool)
+    pose = umeyama(nocs[best], pts[best])
+    for _ in range(2):
+        inl = residuals(pose, nocs, pts) < threshold_m
+        if inl.sum() < 4:
+            break
+        pose = umeyama(nocs[inl], pts[inl])
+        best = inl
+    return pose, best
+
+
+@dataclass(eq=False)
+class JointConstraint:
+    """A joint between two parts (keys of the parts dict): ``kind`` revolute | prismatic, ``axis``
+    (3,) the joint direction in NPCS (unit)."""
+
+    parent: int
+    child: int
+    kind: str
+    axis: np.ndarray
+
+
+@dataclass(eq=False)
+class PartFit:
+    """One part's correspondences (inliers only) and starting pose."""
+
+    nocs: np.ndarray            # (n, 3)
+    pts: np.ndarray             # (n, 3) metres
+    pose: Similarity
+
+
+def constraint_violation(poses: dict[int, Similarity], joints: Sequence[JointConstraint]) -> list[float]:
+    """Per joint: the angle (degrees) between the axis as the parent and as the child turn it
+    (revolute) or the relative rotation angle (prismatic)."""
+    out = []
+    for j in joints:
+        Rp, Rc = poses[j.parent].R, poses[j.child].R
+        if j.kind == "revolute":
+            a, b = Rp @ j.axis, Rc @ j.axis
+            out.append(float(np.degrees(np.arccos(np.clip(a @ b / (np.linalg.norm(a) * np.linalg.norm(b)),
+                                                              -1, 1)))))
+        else:
+            out.append(rotation_error_deg(Rp, Rc))
+    return out
+
+
+def refine_kinematic(parts: dict[int, PartFit], joints: Sequence[JointConstraint], weight: float = 10.0,
+                     max_nfev: int = 200) -> dict[int, Similarity]:
+    """All part poses refined together under the joints' constraints (see the module doc).
+
+    Parts without joints are refined alone (a plain least-squares fit). Returns new poses; the
+    inputs are not changed.
+    """
+    keys = list(parts)
+    slot = {k: i for i, k in enumerate(keys)}
+    joints = [j for j in joints
+              if j.parent in slot and j.child in slot and j.kind in ("revolute", "prismatic")]
+    R0 = [parts[k].pose.R for k in keys]
+    s0 = np.array([parts[k].pose.s for k in keys])
+    x0 = np.concatenate([np.r_[np.zeros(3), parts[k].pose.t, 0.0] for k in keys])
+    norm = [1.0 / (max(s0[i], 1e-9) * np.sqrt(max(len(parts[k].nocs), 1))) for i, k in enumerate(keys)]
+
+    def unpack(x: np.ndarray) -> list[tuple[np.ndarray, np.ndarray, float]]:
+        out = []
+        for i in range(len(keys)):
+            v = x[7 * i: 7 * i + 7]
+            out.append((Rotation.from_rotvec(v[:3]).as_matrix() @ R0[i], v[3:6], s0[i] * np.exp(v[6])))
+        return out
+
+    def fun(x: np.ndarray) -> np.ndarray:
+        poses = unpack(x)
+        res = []
+        for i, k in enumerate(keys):
+            R, t, s = poses[i]
+            res.append(((s * parts[k].nocs @ R.T + t - parts[k].pts) * norm[i]).ravel())
+        for j in joints:
+            Rp, Rc = poses[slot[j.parent]][0], poses[slot[j.child]][0]
+            if j.kind == "revolute":
+                res.append(weight * (Rp @ j.axis - Rc @ j.axis))
+            else:
+                res.append(weight * (Rp - Rc).ravel())
+        return np.concatenate(res)
+
+    sol = least_squares(fun, x0, method="lm", max_nfev=max_nfev, x_scale="jac")
+    return {k: Similarity(R, t.copy(), float(s)) for k, (R, t, s) in zip(keys, unpack(sol.x), strict=True)}
+
+
+def rms_residual(fit: PartFit, pose: Similarity) -> float:
+    """Root-mean-square distance (metres) of a part's correspondences under ``pose``."""
+    return float(np.sqrt(np.mean(np.sum((pose.apply(fit.nocs) - fit.pts) ** 2, axis=1))))
+
+
+def refine_checked(parts: dict[int, PartFit], joints: Sequence[JointConstraint], weight: float = 10.0,
+                   tolerance_m: float = 0.002) -> dict[int, Similarity]:
+    """:func:`refine_kinematic`, dropping the joints whose child's (or parent's) fit got worse than
+    its unconstrained fit by more than twice plus ``tolerance_m`` (RMS, metres): a wrong
+    predicted structure or axis must not drag a well-observed part away from its data."""
+    joints = list(joints)
+    free = refine_kinematic(parts, [], weight=weight)
+    base = {k: rms_residual(parts[k], free[k]) for k in parts}
+    for _ in range(len(joints) + 1):
+        poses = refine_kinematic(parts, joints, weight=weight) if joints else free
+        bad = {k for k in parts if rms_residual(parts[k], poses[k]) > 2 * base[k] + tolerance_m}
+        drop = [j for j in joints if j.child in bad or j.parent in bad]
+        if not drop:
+            return poses
+        log.debug("dropping %d joint constraint(s) that contradict the data", len(drop))
+        joints = [j for j in joints if j not in drop]
+    return free
+
+
+# ---------------------------------------------------------------------------- error helpers
+
+
+def rotation_error_deg(R_a: np.ndarray, R_b: np.ndarray) -> float:
+    """Geodesic angle (degrees) between two rotations."""
+    c = (np.trace(np.asarray(R_a).T @ np.asarray(R_b)) - 1.0) / 2.0
+    return float(np.degrees(np.arccos(np.clip(c, -1.0, 1.0))))
+
+
+def pose_errors(pred: Similarity, gt: Similarity) -> tuple[float, float, float]:
+    """(rotation error degrees, NOCS-centre translation error metres, relative scale error)."""
+    return (rotation_error_deg(pred.R, gt.R), float(np.linalg.norm(pred.center() - gt.center())),
+            abs(pred.s / gt.s - 1.0))
+
+
+# --------------------------------------------------------------------- network outputs -> poses
+
+
+@dataclass
+class PartEstimate:
+    """One recovered part: pose, inlier count, joint type (index in data.JOINT_CLASSES), joint
+    axis (camera frame, unit) and a point on a revolute axis (camera, metres), parent part."""
+
+    pose: Similarity
+    points: int
+    inliers: int
+    jtype: int = 0
+    axis_cam: np.ndarray | None = None
+    origin_cam: np.ndarray | None = None
+    parent: int = 0
+    score: float = 0.0
+    pivot_nocs: np.ndarray | None = None   # voted point on a revolute axis, the part's NPCS
+
+
+def estimate_parts(xyz: np.ndarray, seg: np.ndarray, nocs: np.ndarray, jtype_prob: np.ndarray | None = None,
+                   axis: np.ndarray | None = None, loc: np.ndarray | None = None,
+                   parents: dict[int, int] | None = None, min_points: int = 16, refine: bool = True,
+                   weight: float = 10.0, rng: np.random.Generator | int | None = 0,
+                   threshold_frac: float = 0.05) -> dict[int, PartEstimate]:
+    """Part poses and joints of one instance from per-point predictions (or labels).
+
+    ``xyz`` (M, 3) camera points (metres); ``seg`` (M,) part labels (0 background); ``nocs`` (M, 3)
+    the NOCS of each point in its own part's channel; optional ``jtype_prob`` (M, 3) joint type
+    probabilities, ``axis`` (M, 3) and ``loc`` (M, 3) each point's joint axis and displacement to
+    the axis line, in its part's channel and NPCS (see :mod:`reartnocs.data`). Per part:
+    RANSAC + Umeyama, the joint type by the mean probability, the axis as the mean of the part's
+    per-point axes (the paper's equation), the location by voting (mean of ``nocs + loc``).
+    ``parents`` (child -> parent part) gives the kinematic tree; without it the tree is guessed
+    (:func:`guess_parents`). Then :func:`refine_checked` (when ``refine``). A part's ``score`` is
+    its RANSAC inlier share.
+    """
+    rng = np.random.default_rng(rng)
+    fits: dict[int, PartFit] = {}
+    est: dict[int, PartEstimate] = {}
+    u_nocs: dict[int, np.ndarray] = {}
+    for k in np.unique(seg):
+        k = int(k)
+        m = seg == k
+        if k == 0 or m.sum() < max(min_points, 4):
+            continue
+        try:
+            pose, inl = ransac_similarity(nocs[m], xyz[m], rng=rng, threshold_frac=threshold_frac)
+        except ValueError:
+            continue
+        fits[k] = PartFit(nocs[m][inl], xyz[m][inl], pose)
+        e = PartEstimate(pose, int(m.sum()), int(inl.sum()), score=float(inl.mean()))
+        if jtype_prob is not None:
+            e.jtype = int(np.argmax(jtype_prob[m].mean(0)))
+        if axis is not None and e.jtype > 0:
+            u = axis[m].mean(0)
+            if np.linalg.norm(u) > 1e-6:
+                u_nocs[k] = u / np.linalg.norm(u)
+        if loc is not None and e.jtype == 2 and k in u_nocs:
+            e.pivot_nocs = (nocs[m] + loc[m]).mean(0)
+        est[k] = e
+    if not est:
+        return est
+    if parents is None:
+        parents = guess_parents(est, u_nocs, fits)
+    joints = []
+    for k, e in est.items():
+        p = parents.get(k, 0)
+        e.parent = p if p in est else 0
+        if k in u_nocs and e.parent:
+            kind = "revolute" if e.jtype == 2 else "prismatic"
+            joints.append(JointConstraint(e.parent, k, kind, u_nocs[k]))
+    if refine and fits:
+        for k, pose in refine_checked(fits, joints, weight=weight).items():
+            est[k].pose = pose
+    for k, e in est.items():
+        if k in u_nocs:
+            a = e.pose.R @ u_nocs[k]
+            e.axis_cam = a / np.linalg.norm(a)
+            if e.pivot_nocs is not None:
+                e.origin_cam = e.pose.apply(e.pivot_nocs[None])[0]
+    return est
+
+
+def _angle_deg(a: np.ndarray, b: np.ndarray) -> float:
+    c = float(a @ b / max(np.linalg.norm(a) * np.linalg.norm(b), 1e-12))
+    return float(np.degrees(np.arccos(np.clip(c, -1.0, 1.0))))
+
+
+def guess_parents(est: dict[int, PartEstimate], u_nocs: dict[int, np.ndarray], fits: dict[int, PartFit]
+                  ) -> dict[int, int]:
+    """A kinematic tree from predictions alone (see :func:`estimate_parts`).
+
+    The root is the largest part predicted fixed; a prismatic part hangs on it. For a revolute
+    part, the candidates are the parts whose points come near its axis line (the mean distance
+    of their nearest tenth of points within ``max(2 d, d + 5 cm)`` of the nearest one's ``d``);
+    the root is the parent when it is a candidate whose separately fitted rotation turns the axis
+    within 10 degrees (or 2 degrees of the best candidate) of the child's; otherwise the candidate
+    that agrees best (the constraint the refinement will impose). Most articulated objects hang
+    their moving parts on the base, and for coaxial chains (a stapler) the base gives the same
+    axis constraint.
+    """
+    fixed = [k for k, e in est.items() if e.jtype == 0] or list(est)
+    root = max(fixed, key=lambda k: est[k].points)
+    parents: dict[int, int] = {}
+    for k, e in est.items():
+        if k == root or e.jtype == 0 or k not in u_nocs:
+            continue
+        if e.jtype == 1 or e.pivot_nocs is None:
+            parents[k] = root
+            continue
+        origin = e.pose.apply(e.pivot_nocs[None])[0]
+        a = e.pose.R @ u_nocs[k]
+        near: dict[int, float] = {}
+        for o in est:
+            if o == k:
+                continue
+            d = fits[o].pts - origin
+            dist = np.linalg.norm(d - (d @ a)[:, None] * a, axis=1)
+            near[o] = float(np.sort(dist)[: max(1, len(dist) // 10)].mean())
+        if not near:
+            continue
+        d = min(near.values())
+        cands = [o for o, v in near.items() if v <= max(2 * d, d + 0.05)]
+        agree = {o: _angle_deg(est[o].pose.R @ u_nocs[k], a) for o in cands}
+        best = min(agree, key=agree.get)
+        log.debug("part %d: root %d, distance to axis %s, axis agreement %s", k, root,
+                  {o: round(v, 4) for o, v in near.items()}, {o: round(v, 2) for o, v in agree.items()})
+        parents[k] = root if root in agree and agree[root] <= max(agree[best] + 2.0, 10.0) else best
+    return parents

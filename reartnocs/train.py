@@ -1,0 +1,492 @@
+"""Training and evaluation of ReArtNOCS on the CPU (or a GPU when torch has one and the config asks).
+
+Config (YAML, ``docs/reartnocs.md`` has a commented example; unknown keys are refused):
+
+.. code-block:: yaml
+
+    data:
+      train: [data/toy_train]       # dataset folders (manifest.json + shards) or shard files
+      val: [data/toy_val]           # optional: loss on it after every epoch
+      unseen_models: []             # model ids never trained on (added to the manifests' unseen split)
+      use_manifest_split: true      # also hold out the ``split.unseen`` models of the train manifests
+    model: {num_points: 1024, max_parts: 8, width: 0.5, npoints: [256, 64, 16], ...}
+    train: {epochs: 10, lr: 0.001, batch_size: 16, seed: 0, workers: 2, jitter: 0.1, ...}
+    out: runs/toy                   # checkpoints (last.pt), history.jsonl
+
+Paths are relative to the working directory. Checkpoints are written atomically (a temporary file
+renamed over ``last.pt``) every ``checkpoint_every`` steps and at the end of every epoch; a
+``train`` with an existing ``last.pt`` resumes from it (same epoch, skipping the batches already
+done: the data order is a function of the seed, the epoch and the worker count).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import logging
+import math
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import torch
+import yaml
+from torch.utils.data import DataLoader
+
+from reart_data.errors import InputError
+from reart_data.io import atomic_path, atomic_write_text
+
+from .data import JOINT_CLASSES, CropParams, ShardInstances, dataset_shards, eval_instances, manifest_split
+from .loss import PAPER_WEIGHTS, reart_loss
+from .model import ModelConfig, ReArtNOCS, per_class, split_joint
+from .pose import Similarity, estimate_parts, pose_errors
+
+log = logging.getLogger(__name__)
+
+CKPT_FORMAT = "reartnocs/checkpoint/1"
+
+
+@dataclass
+class DataConfig:
+    train: list[str] = field(default_factory=list)
+    val: list[str] = field(default_factory=list)
+    unseen_models: list[str] = field(default_factory=list)
+    use_manifest_split: bool = True
+
+
+@dataclass
+class NetConfig:
+    num_points: int = 1024
+    max_parts: int = 8
+    width: float = 0.5
+    npoints: list[int] = field(default_factory=lambda: [256, 64, 16])
+    radii: list[float] = field(default_factory=lambda: [0.1, 0.2, 0.4])
+    nsamples: list[int] = field(default_factory=lambda: [32, 32, 32])
+    head_channels: int = 128
+
+
+@dataclass
+class TrainConfig:
+    epochs: int = 10
+    lr: float = 1e-3
+    batch_size: int = 16
+    seed: int = 0
+    workers: int = 2
+    jitter: float = 0.1
+    min_points: int = 64
+    shuffle_buffer: int = 256
+    weights: list[float] = field(default_factory=lambda: list(PAPER_WEIGHTS))
+    lr_decay_epochs: int = 0          # halve the learning rate every this many epochs (0 = never)
+    max_steps_per_epoch: int = 0      # 0 = the whole epoch
+    max_minutes: float = 0.0          # stop (with a checkpoint) after this long; 0 = no limit
+    checkpoint_every: int = 100       # steps
+    val_batches: int = 50             # at most this many batches of data.val per epoch
+    threads: int = 1                  # torch intra-op threads (0 = torch's default; on a shared CPU, more
+                                      # threads than free cores is many times slower than 1)
+    device: str = "cpu"
+
+
+@dataclass
+class Config:
+    data: DataConfig = field(default_factory=DataConfig)
+    model: NetConfig = field(default_factory=NetConfig)
+    train: TrainConfig = field(default_factory=TrainConfig)
+    out: str = "runs/reartnocs"
+
+    def to_dict(self) -> dict:
+        return dataclasses.asdict(self)
+
+    def model_config(self) -> ModelConfig:
+        m = self.model
+        return ModelConfig(m.max_parts, m.width, list(m.npoints), list(m.radii), list(m.nsamples),
+                           m.head_channels)
+
+    def crop(self, jitter: float | None = None) -> CropParams:
+        return CropParams(self.model.num_points, self.model.max_parts,
+                          self.train.jitter if jitter is None else jitter, self.train.min_points)
+
+
+def _build(cls, data: dict, where: str, path: Path):
+    if not isinstance(data, dict):
+        raise InputError(f"'{where}' must be a mapping", path)
+    names = {f.name: f for f in dataclasses.fields(cls)}
+    unknown = sorted(set(data) - set(names))
+    if unknown:
+        raise InputError(f"unknown key(s) in '{where}': {', '.join(unknown)}", path)
+    kwargs = {}
+    for k, v in data.items():
+        default = names[k].default_factory() if names[k].default_factory is not dataclasses.MISSING \
+            else names[k].default
+        key = f"{where}.{k}" if where else k
+        if dataclasses.is_dataclass(default):
+            v = _build(type(default), v or {}, key, path)
+        elif isinstance(default, list):
+            if isinstance(v, str):
+                v = [v]
+            if not isinstance(v, list):
+                raise InputError(f"'{key}' must be a list", path)
+        elif isinstance(default, bool):
+            if not isinstance(v, bool):
+                raise InputError(f"'{key}' must be true or false", path)
+        elif isinstance(default, int | float):
+            if isinstance(v, bool) or not isinstance(v, int | float):
+                raise InputError(f"'{key}' must be a number", path)
+            v = type(default)(v)
+        elif isinstance(default, str) and not isinstance(v, str):
+            raise InputError(f"'{key}' must be a string", path)
+        kwargs[k] = v
+    return cls(**kwargs)
+
+
+def load_config(path: str | Path) -> Config:
+    """The training config from a YAML file (see the module doc); one-line InputError on problems."""
+    path = Path(path)
+    try:
+        data = yaml.safe_load(path.read_text()) or {}
+    except OSError as e:
+        raise InputError(f"cannot read config ({e.strerror or e})", path) from None
+    except yaml.YAMLError as e:
+        raise InputError(f"not valid YAML ({str(e).splitlines()[0]})", path) from None
+    cfg = _build(Config, data, "", path)
+    if not cfg.data.train:
+        raise InputError("'data.train' lists no dataset", path)
+    if len(cfg.train.weights) != 5:
+        raise InputError("'train.weights' needs 5 numbers (seg, nocs, loc, axis, type)", path)
+    return cfg
+
+
+def held_out_models(cfg: Config) -> set[str]:
+    """Model ids excluded from training: ``data.unseen_models`` plus the manifests' unseen split."""
+    held = set(cfg.data.unseen_models)
+    if cfg.data.use_manifest_split:
+        for d in cfg.data.train:
+            if Path(d).is_dir():
+                held |= set(manifest_split(d)["unseen"])
+    return held
+
+
+# --------------------------------------------------------------------------------- checkpoints
+
+
+def save_checkpoint(path: str | Path, state: dict) -> None:
+    """``torch.save`` to a temporary file beside ``path``, then rename (never a half-written file)."""
+    with atomic_path(path) as tmp:
+        torch.save(state, tmp)
+
+
+def load_checkpoint(path: str | Path) -> dict:
+    path = Path(path)
+    if not path.is_file():
+        raise InputError("checkpoint does not exist", path)
+    state = torch.load(path, map_location="cpu", weights_only=False)
+    if not isinstance(state, dict) or state.get("format") != CKPT_FORMAT:
+        raise InputError(f"not a {CKPT_FORMAT} checkpoint", path)
+    return state
+
+
+def model_from_checkpoint(state: dict) -> ReArtNOCS:
+    model = ReArtNOCS(ModelConfig(**state["model_config"]))
+    model.load_state_dict(state["model"])
+    model.eval()
+    return model
+
+
+# ------------------------------------------------------------------------------------ training
+
+
+def _batch_to(batch: dict, device: torch.device) -> dict:
+    return {k: v.to(device) if torch.is_tensor(v) else v for k, v in batch.items()}
+
+
+def _loader(ds: ShardInstances, cfg: Config) -> DataLoader:
+    w = cfg.train.workers
+    return DataLoader(ds, batch_size=cfg.train.batch_size, num_workers=w, drop_last=True,
+                      persistent_workers=False, prefetch_factor=2 if w > 0 else None)
+
+
+@torch.no_grad()
+def validation_loss(model: ReArtNOCS, cfg: Config, device: torch.device, max_batches: int = 50) -> dict:
+    """Mean loss terms over (at most ``max_batches`` batches of) ``data.val``, no jitter."""
+    ds = ShardInstances(dataset_shards(cfg.data.val), cfg.crop(jitter=0.0), seed=cfg.train.seed,
+                        shuffle=False)
+    model.eval()
+    sums: dict[str, float] = {}
+    n = 0
+    for i, batch in enumerate(DataLoader(ds, batch_size=cfg.train.batch_size, num_workers=0)):
+        if i >= max_batches:
+            break
+        batch = _batch_to(batch, device)
+        total, terms = reart_loss(model(batch["feat"]), batch, tuple(cfg.train.weights))
+        terms["total"] = float(total)
+        for k, v in terms.items():
+            sums[k] = sums.get(k, 0.0) + v
+        n += 1
+    model.train()
+    return {k: v / max(n, 1) for k, v in sums.items()}
+
+
+def train(cfg: Config, resume: bool = True, progress: bool = True) -> dict:
+    """Train (resuming from ``out/last.pt`` when ``resume`` and it exists); return the last
+    checkpoint's state (without the weights)."""
+    from tqdm import tqdm
+
+    out = Path(cfg.out)
+    out.mkdir(parents=True, exist_ok=True)
+    t = cfg.train
+    if t.threads > 0:
+        torch.set_num_threads(t.threads)
+    device = torch.device(t.device)
+    torch.manual_seed(t.seed)
+    np.random.seed(t.seed)
+    model = ReArtNOCS(cfg.model_config()).to(device)
+    opt = torch.optim.Adam(model.parameters(), lr=t.lr)
+    held = held_out_models(cfg)
+    state = {"format": CKPT_FORMAT, "config": cfg.to_dict(), "model_config": cfg.model_config().to_dict(),
+             "crop": dataclasses.asdict(cfg.crop()), "unseen_models": sorted(held), "epoch": 0, "step": 0,
+             "global_step": 0, "history": [], "workers": t.workers, "seconds": 0.0}
+    last = out / "last.pt"
+    if resume and last.is_file():
+        old = load_checkpoint(last)
+        if old["model_config"] != state["model_config"]:
+            raise InputError("the checkpoint's model differs from the config's: use another 'out' or "
+                             "--restart", last)
+        model.load_state_dict(old["model"])
+        opt.load_state_dict(old["optimizer"])
+        torch.set_rng_state(old["torch_rng"])
+        for k in ("epoch", "step", "global_step", "history", "seconds"):
+            state[k] = old[k]
+        if old.get("workers") != t.workers and state["step"]:
+            log.warning("resuming mid-epoch with %s workers instead of %s: the rest of this epoch's data "
+                        "order differs", t.workers, old.get("workers"))
+        log.info("resumed from %s: epoch %d, step %d", last, state["epoch"], state["step"])
+    atomic_write_text(out / "config.yaml", yaml.safe_dump(cfg.to_dict(), sort_keys=False))
+    shards = dataset_shards(cfg.data.train)
+    ds = ShardInstances(shards, cfg.crop(), seed=t.seed, buffer=t.shuffle_buffer, exclude=held)
+    log.info("training on %d shards, %d held-out models: %s", len(shards), len(held), ", ".join(sorted(held)))
+
+    def checkpoint() -> None:
+        state.update(model=model.state_dict(), optimizer=opt.state_dict(), torch_rng=torch.get_rng_state())
+        save_checkpoint(last, state)
+
+    start = time.monotonic() - state["seconds"]
+    stopped = False
+    model.train()
+    while state["epoch"] < t.epochs and not stopped:
+        epoch = state["epoch"]
+        lr = t.lr * (0.5 ** (epoch // t.lr_decay_epochs) if t.lr_decay_epochs > 0 else 1.0)
+        for g in opt.param_groups:
+            g["lr"] = lr
+        ds.set_epoch(epoch)
+        skip = state["step"]
+        sums: dict[str, float] = {}
+        n = 0
+        bar = tqdm(_loader(ds, cfg), desc=f"epoch {epoch + 1}/{t.epochs}", unit="batch", disable=not progress,
+                   total=t.max_steps_per_epoch or None, initial=skip)
+        for i, batch in enumerate(bar):
+            if i < skip:
+                continue
+            if t.max_steps_per_epoch and i >= t.max_steps_per_epoch:
+                break
+            batch = _batch_to(batch, device)
+            total, terms = reart_loss(model(batch["feat"]), batch, tuple(t.weights))
+            opt.zero_grad(set_to_none=True)
+            total.backward()
+            opt.step()
+            terms["total"] = float(total.detach())
+            for k, v in terms.items():
+                sums[k] = sums.get(k, 0.0) + v
+            n += 1
+            state["step"] = i + 1
+            state["global_step"] += 1
+            state["seconds"] = time.monotonic() - start
+            bar.set_postfix(loss=f"{terms['total']:.3f}", seg=f"{terms['seg']:.3f}",
+                            nocs=f"{terms['nocs']:.3f}")
+            if t.checkpoint_every and state["global_step"] % t.checkpoint_every == 0:
+                checkpoint()
+            if t.max_minutes and state["seconds"] > 60 * t.max_minutes:
+                stopped = True
+                break
+        bar.close()
+        if stopped:
+            log.info("time limit reached in epoch %d at step %d", epoch + 1, state["step"])
+            checkpoint()
+            break
+        row = {"epoch": epoch + 1, "steps": n, "lr": lr, "seconds": round(state["seconds"], 1),
+               "train": {k: v / max(n, 1) for k, v in sums.items()}}
+        if cfg.data.val:
+            row["val"] = validation_loss(model, cfg, device, t.val_batches)
+        state["history"].append(row)
+        state["epoch"], state["step"] = epoch + 1, 0
+        checkpoint()
+        with open(out / "history.jsonl", "a") as f:
+            f.write(json.dumps(row) + "\n")
+        log.info("epoch %d: %s", epoch + 1, json.dumps(row))
+    return {k: v for k, v in state.items() if k not in ("model", "optimizer", "torch_rng")}
+
+
+# ---------------------------------------------------------------------------------- inference
+
+
+@torch.no_grad()
+def predict_clouds(model: ReArtNOCS, clouds: Sequence[dict]) -> list[dict[str, np.ndarray]]:
+    """Network outputs per cloud, per point (class-aware channels already picked by the predicted
+    class): ``seg`` (M,), ``seg_prob`` (M,), ``nocs`` (M, 3), ``jtype_prob`` (M, 3), ``axis`` (M, 3),
+    ``loc`` (M, 3)."""
+    feat = torch.from_numpy(np.stack([c["feat"] for c in clouds]))
+    out = model(feat)
+    prob = out["seg"].softmax(1)
+    conf, seg = prob.max(1)
+    loc_all, axis_all = split_joint(out["joint"])
+    res = {"seg": seg, "seg_prob": conf, "nocs": per_class(out["nocs"], seg).transpose(1, 2),
+           "jtype_prob": out["jtype"].softmax(1).transpose(1, 2),
+           "axis": per_class(axis_all, seg).transpose(1, 2), "loc": per_class(loc_all, seg).transpose(1, 2)}
+    return [{k: v[i].numpy() for k, v in res.items()} for i in range(len(clouds))]
+
+
+def instance_prediction(inst: dict, cloud: dict, pred: dict, refine: bool = True, score: float = 1.0,
+                        rng: np.random.Generator | int | None = 0) -> dict:
+    """One instance in the prediction format of ``reart_data.evaluate`` (poses in the camera frame,
+    metres): parts with ``part_id``, ``nocs_pose``, ``nocs_extents`` (from the inlier NOCS
+    points), ``score`` (instance score x inlier share x mean class confidence); joints with
+    ``child``, ``type``, ``axis``, ``origin``."""
+    est = estimate_parts(cloud["xyz"].astype(float), pred["seg"], pred["nocs"].astype(float),
+                         pred["jtype_prob"], pred["axis"].astype(float), pred["loc"].astype(float),
+                         refine=refine, rng=rng)
+    parts, joints = [], []
+    for k, e in sorted(est.items()):
+        m = pred["seg"] == k
+        nocs = pred["nocs"][m]
+        ext = np.clip(2.0 * np.quantile(np.abs(nocs - 0.5), 0.98, axis=0), 1e-3, 1.0)
+        parts.append({"part_id": k, "nocs_pose": e.pose.as_dict(), "nocs_extents": ext.tolist(),
+                      "score": float(score * e.score * pred["seg_prob"][m].mean())})
+        jt = JOINT_CLASSES[e.jtype]
+        j = {"child": k, "type": jt, "parent": e.parent}
+        if e.axis_cam is not None:
+            j["axis"] = e.axis_cam.tolist()
+        if e.origin_cam is not None:
+            j["origin"] = e.origin_cam.tolist()
+        joints.append(j)
+    return {"category": inst.get("category", ""), "score": float(score), "box": cloud["box"].tolist(),
+            "instance_id": inst.get("id"), "model_id": inst.get("model_id", ""), "parts": parts,
+            "joints": joints}
+
+
+@dataclass
+class _EvalAccumulator:
+    """Predictions and simple per-part errors of one dataset."""
+
+    refine: bool = True
+    preds: dict = field(default_factory=dict)
+    rows: list = field(default_factory=list)
+    seg_ok: int = 0
+    seg_n: int = 0
+    nocs_err: list = field(default_factory=list)
+    count: int = 0
+
+    def add(self, model: ReArtNOCS, items: list[tuple]) -> None:
+        """Predict a batch of ``(sample, instance, cloud)`` and record their errors."""
+        outs = predict_clouds(model, [c for _, _, c in items])
+        for (sample, inst, cloud), p in zip(items, outs, strict=True):
+            self.count += 1
+            self.seg_ok += int((p["seg"] == cloud["seg"]).sum())
+            self.seg_n += len(cloud["seg"])
+            ok = (cloud["seg"] > 0) & (p["seg"] == cloud["seg"])
+            if ok.any():
+                self.nocs_err.extend(np.linalg.norm(p["nocs"][ok] - cloud["nocs"][ok], axis=1).tolist())
+            pi = instance_prediction(inst, cloud, p, refine=self.refine)
+            self.preds.setdefault(sample.key, []).append(pi)
+            by_id = {q["part_id"]: q for q in pi["parts"]}
+            jt = {j["child"]: j for j in pi["joints"]}
+            for k in np.flatnonzero(cloud["part_valid"]):
+                k = int(k)
+                if not (cloud["seg"] == k).any():
+                    continue   # part not visible in the crop
+                row = {"key": sample.key, "model_id": inst.get("model_id"), "category": inst.get("category"),
+                       "part": k, "rot_deg": math.inf, "trans_cm": math.inf, "type_ok": False}
+                if k in by_id:
+                    q = by_id[k]["nocs_pose"]
+                    gt = Similarity(cloud["gt_R"][k].astype(float), cloud["gt_t"][k].astype(float),
+                                    float(cloud["gt_s"][k]))
+                    r, t, _ = pose_errors(Similarity(np.asarray(q["R"]), np.asarray(q["t"]), q["s"]), gt)
+                    row.update(rot_deg=r, trans_cm=100 * t,
+                               type_ok=JOINT_CLASSES.index(jt[k]["type"]) == int(cloud["part_jtype"][k]))
+                self.rows.append(row)
+
+    def summary(self) -> dict:
+        out = summarise(self.rows)
+        out["seg_acc"] = self.seg_ok / max(self.seg_n, 1)
+        out["nocs_err_median"] = float(np.median(self.nocs_err)) if self.nocs_err else math.nan
+        out["instances"] = self.count
+        return out
+
+
+def evaluate_checkpoint(ckpt: str | Path, data: Sequence[str | Path], out: str | Path | None = None,
+                        jitter: float = 0.0, refine: bool = True, limit: int = 0, batch_size: int = 16,
+                        models: set[str] | None = None, exclude: set[str] | None = None,
+                        progress: bool = True, seed: int = 0) -> dict:
+    """Predict every labelled instance of ``data`` (ground-truth boxes, jittered by ``jitter``),
+    recover part poses, and score them: simple per-part errors here (median rotation error in
+    degrees, translation error of the part centre in cm, accuracy at 5 deg 5 cm / 10 deg 10 cm,
+    segmentation accuracy, NOCS error in NPCS units) and the paper's AP table from
+    ``reart_data.evaluate`` per dataset folder. With ``out``, writes ``predictions_NAME.jsonl`` per
+    dataset and ``report.json`` there."""
+    from tqdm import tqdm
+
+    state = load_checkpoint(ckpt)
+    model = model_from_checkpoint(state)
+    crop = CropParams(**{**state["crop"], "jitter": jitter})
+    outdir = Path(out) if out else None
+    report: dict = {"checkpoint": str(ckpt), "epoch": state["epoch"], "datasets": {}}
+    for folder in data:
+        acc = _EvalAccumulator(refine=refine)
+        batch: list[tuple] = []
+        it = tqdm(eval_instances([folder], crop, seed=seed, models=models, exclude=exclude),
+                  desc=f"eval {Path(folder).name}", unit="inst", disable=not progress)
+        for n, item in enumerate(it):
+            if limit and n >= limit:
+                break
+            batch.append(item)
+            if len(batch) == batch_size:
+                acc.add(model, batch)
+                batch = []
+        if batch:
+            acc.add(model, batch)
+        entry: dict = {"simple": acc.summary()}
+        try:
+            from reart_data.evaluate import EvalSettings, evaluate, save_predictions
+        except ImportError:  # pragma: no cover - reart_data.evaluate not there yet
+            log.warning("reart_data.evaluate is not available: simple errors only")
+        else:
+            if outdir is not None:
+                save_predictions(outdir / f"predictions_{Path(folder).name}.jsonl", acc.preds)
+            res = evaluate(acc.preds, folder, EvalSettings(only_predicted=bool(limit)))
+            entry["paper"] = res.to_dict()
+            entry["table"] = res.table()
+        report["datasets"][str(folder)] = entry
+    if outdir is not None:
+        from reart_data.labels import round_floats
+
+        atomic_write_text(outdir / "report.json", json.dumps(round_floats(report, 4), indent=1) + "\n")
+    return report
+
+
+def summarise(rows: list[dict]) -> dict:
+    """Per-part error rows -> medians and accuracies (all parts, and per category)."""
+    def stats(rs: list[dict]) -> dict:
+        if not rs:
+            return {"parts": 0}
+        r = np.array([x["rot_deg"] for x in rs])
+        t = np.array([x["trans_cm"] for x in rs])
+        return {"parts": len(rs), "rot_deg_median": float(np.median(r)),
+                "trans_cm_median": float(np.median(t)),
+                "acc_5deg5cm": float(np.mean((r <= 5) & (t <= 5))),
+                "acc_10deg10cm": float(np.mean((r <= 10) & (t <= 10))),
+                "joint_type_acc": float(np.mean([x["type_ok"] for x in rs])),
+                "found": float(np.mean(np.isfinite(r)))}
+
+    out = stats(rows)
+    out["by_category"] = {c: stats([x for x in rows if x["category"] == c])
+                          for c in sorted({x["category"] for x in rows})}
+    return out

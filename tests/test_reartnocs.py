@@ -1,0 +1,382 @@
+"""ReArtNOCS: crops and labels, PointNet++ ops, loss, pose recovery and refinement, train/eval CLI.
+
+Data: real articulated models on a real desk (``reartnocs.make_toy_data``, no physics), rendered
+once per module into a temporary dataset with the depth sensor model off.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+import logging
+
+import numpy as np
+import pytest
+
+from reartnocs.data import CropParams, eval_instances
+from reartnocs.pose import (
+    JointConstraint,
+    PartFit,
+    Similarity,
+    constraint_violation,
+    estimate_parts,
+    pose_errors,
+    ransac_similarity,
+    refine_kinematic,
+    umeyama,
+)
+
+torch = pytest.importorskip("torch")
+
+log = logging.getLogger(__name__)
+
+MODELS = ["stapler_103299", "storagefurniture_46236", "laptop_10040", "eyeglasses_101287", "box_100676"]
+
+
+@pytest.fixture(scope="module", autouse=True)
+def one_thread():
+    """One torch thread: on a shared 2-core machine two threads are many times slower."""
+    before = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(before)
+
+
+@pytest.fixture(scope="module")
+def toy(real_data, tmp_path_factory):
+    """10 samples (2 shards) of 1-2 instances, depth noise off, no shadows (fast)."""
+    from reartnocs.make_toy_data import make_dataset
+
+    out = tmp_path_factory.mktemp("toy") / "ds"
+    return make_dataset(out, real_data, samples=10, seed=5, models=MODELS, unseen=["laptop_10040"],
+                        per_image=(1, 2), sensor_noise=False, shadows=False, shard_size=5, frames=[0, 3, 6])
+
+
+def gt_pose(c: dict, k: int) -> Similarity:
+    return Similarity(c["gt_R"][k].astype(float), c["gt_t"][k].astype(float), float(c["gt_s"][k]))
+
+
+# ------------------------------------------------------------------------------ data / labels
+
+
+def test_crop_labels_are_consistent_with_the_poses(toy):
+    """Per-point labels: NOCS maps onto the camera points by the part pose; the joint votes lie
+    on the labelled joint axis line; the per-part axis is the labelled camera axis."""
+    n_rev = n_pri = 0
+    for sample, inst, c in eval_instances([toy], CropParams(num_points=2048)):
+        assert c["xyz"].shape == (2048, 3) and c["feat"].shape == (2048, 6)
+        assert np.abs(np.linalg.norm(c["feat"][:, :3], axis=1)).max() <= 1.0 + 1e-5
+        joints = {j["child"]: j for j in inst["joints"]}
+        links = {p["part_id"]: p["link"] for p in inst["parts"]}
+        for k in np.unique(c["seg"][c["seg"] > 0]):
+            m = c["seg"] == k
+            pose = gt_pose(c, k)
+            err = np.linalg.norm(pose.apply(c["nocs"][m]) - c["xyz"][m], axis=1)
+            assert np.median(err) < 0.0015, (sample.key, k, np.median(err))
+            j = joints.get(links[k])
+            jt = int(c["part_jtype"][k])
+            assert jt == {None: 0, "fixed": 0, "prismatic": 1, "revolute": 2, "continuous": 2}[
+                None if j is None else j["type"]]
+            assert (c["jtype"][m] == jt).all()
+            if jt == 0:
+                assert not c["axis"][m].any() and not c["loc"][m].any()
+                continue
+            axis_cam = pose.R @ c["part_axis"][k]
+            assert np.allclose(axis_cam, np.asarray(j["axis_cam"]) / np.linalg.norm(j["axis_cam"]), atol=1e-4)
+            if jt == 2:
+                n_rev += 1
+                votes = pose.apply(c["nocs"][m] + c["loc"][m])
+                d = votes - np.asarray(j["origin_cam"])
+                off = np.linalg.norm(d - (d @ axis_cam)[:, None] * axis_cam, axis=1)
+                assert off.max() < 1e-3, off.max()
+            else:
+                n_pri += 1
+                assert not c["loc"][m].any()
+        # the parent table follows the kinematic tree (stapler: a chain of three parts)
+        if inst["model_id"] == "stapler_103299":
+            assert list(c["part_parent"][1:4]) == [0, 1, 2]
+    assert n_rev > 0 and n_pri > 0
+
+
+@pytest.mark.filterwarnings("ignore:This DataLoader will create")
+def test_shard_dataset_workers_see_every_instance_once_and_shuffle(toy):
+    from torch.utils.data import DataLoader
+
+    from reartnocs.data import ShardInstances, count_instances, dataset_shards
+
+    shards = dataset_shards([toy])
+    assert len(shards) == 2
+    params = CropParams(num_points=64)
+    n = count_instances(shards, params.max_parts)
+
+    def keys(workers: int, seed: int, shuffle: bool = True) -> list:
+        ds = ShardInstances(shards, params, seed=seed, buffer=4, shuffle=shuffle)
+        dl = DataLoader(ds, batch_size=None, num_workers=workers)
+        return [(d["key"], d["instance_id"], d["model_id"]) for d in dl]
+
+    plain = keys(0, 0, shuffle=False)
+    assert len(plain) == n > 0
+    two = keys(2, 0)
+    assert sorted(two) == sorted(plain)                # every instance once, across both workers
+    assert keys(2, 0) == two                           # deterministic for a seed
+    assert keys(2, 1) != two                           # another seed, another order
+    three = keys(3, 0)                                 # more workers than shards: split by sample
+    assert sorted(three) == sorted(plain)
+    held = ShardInstances(shards, params, exclude={"laptop_10040"}, buffer=2)
+    assert all(d["model_id"] != "laptop_10040" for d in held)
+
+
+# ----------------------------------------------------------------------------------- PointNet++
+
+
+def brute_fps(x: np.ndarray, n: int) -> list[int]:
+    idx = [0]
+    d = np.full(len(x), np.inf)
+    for _ in range(n - 1):
+        d = np.minimum(d, ((x - x[idx[-1]]) ** 2).sum(1))
+        idx.append(int(np.argmax(d)))
+    return idx
+
+
+def brute_ball(x: np.ndarray, c: np.ndarray, r: float, k: int) -> list[list[int]]:
+    out = []
+    for ci in c:
+        inside = [i for i in range(len(x)) if ((x[i] - ci) ** 2).sum() < r * r][:k]
+        if not inside:
+            inside = [int(np.argmin(((x - ci) ** 2).sum(1)))]
+        out.append(inside + [inside[0]] * (k - len(inside)))
+    return out
+
+
+def test_fps_and_ball_query_match_brute_force():
+    from reartnocs.pointnet2 import ball_query, farthest_point_sample
+
+    rng = np.random.default_rng(0)
+    x = rng.uniform(-1, 1, (3, 60, 3))
+    t = torch.from_numpy(x).float()
+    fps = farthest_point_sample(t, 17)
+    for b in range(3):
+        assert fps[b].tolist() == brute_fps(x[b].astype(np.float32), 17)
+    centers = torch.from_numpy(rng.uniform(-1.2, 1.2, (3, 11, 3))).float()
+    for r, k in [(0.3, 5), (0.6, 8), (2.0, 70), (0.05, 4)]:
+        got = ball_query(r, k, t, centers)
+        assert got.shape == (3, 11, k)
+        for b in range(3):
+            assert got[b].tolist() == brute_ball(x[b].astype(np.float32), centers[b].numpy(), r, k), (r, k)
+
+
+def tiny_config():
+    from reartnocs.model import ModelConfig
+
+    return ModelConfig(max_parts=8, width=0.25, npoints=[64, 16, 8], radii=[0.2, 0.4, 0.8],
+                       nsamples=[16, 16, 8], head_channels=32)
+
+
+def test_shapes_and_the_loss_decreases_on_a_tiny_batch(toy):
+    from reartnocs.loss import reart_loss, soft_iou
+    from reartnocs.model import ReArtNOCS
+
+    torch.manual_seed(0)
+    items = [c for _, _, c in eval_instances([toy], CropParams(num_points=256))][:4]
+    keys = ("feat", "seg", "nocs", "jtype", "axis", "loc")
+    batch = {k: torch.from_numpy(np.stack([c[k] for c in items])) for k in keys}
+    model = ReArtNOCS(tiny_config())
+    out = model(batch["feat"])
+    B, M, K1 = len(items), 256, 9
+    assert out["seg"].shape == (B, K1, M) and out["nocs"].shape == (B, 3 * K1, M)
+    assert out["jtype"].shape == (B, 3, M) and out["joint"].shape == (B, 6 * K1, M)
+    nocs = out["nocs"].detach()
+    assert float(nocs.min()) >= 0 and float(nocs.max()) <= 1
+    # the soft IoU of a one-hot prediction is 1 for the right class and 0 for a wrong one
+    onehot = torch.nn.functional.one_hot(torch.tensor([[0, 2]]), 3).permute(0, 2, 1).float()
+    assert soft_iou(onehot, torch.tensor([[0, 2]])).tolist() == [[1.0, 1.0]]
+    assert soft_iou(onehot, torch.tensor([[1, 0]])).tolist() == [[0.0, 0.0]]
+    opt = torch.optim.Adam(model.parameters(), lr=3e-3)
+    losses = []
+    for _ in range(8):
+        total, terms = reart_loss(model(batch["feat"]), batch)
+        opt.zero_grad()
+        total.backward()
+        opt.step()
+        losses.append(float(total.detach()))
+    log.info("tiny-batch loss: %s", [round(v, 3) for v in losses])
+    assert set(terms) == {"seg", "nocs", "loc", "axis", "type"}
+    assert losses[-1] < 0.85 * losses[0], losses
+
+
+# ----------------------------------------------------------------------------------------- poses
+
+
+def test_umeyama_and_ransac_recover_a_similarity():
+    rng = np.random.default_rng(1)
+    R = Similarity(np.linalg.qr(rng.normal(size=(3, 3)))[0], rng.normal(size=3), 0.3)
+    if np.linalg.det(R.R) < 0:
+        R.R[:, 0] *= -1
+    p = rng.uniform(0, 1, (200, 3))
+    q = R.apply(p)
+    est = umeyama(p, q)
+    assert np.allclose(est.R, R.R, atol=1e-9) and np.isclose(est.s, 0.3) and np.allclose(est.t, R.t)
+    q[:60] += rng.normal(0, 0.2, (60, 3))          # 30 % gross outliers
+    est, inl = ransac_similarity(p, q, threshold_m=0.01, rng=0)
+    r, t, s = pose_errors(est, R)
+    assert r < 1e-4 and t < 1e-9 and inl[60:].all() and inl[:60].mean() < 0.1
+
+
+def test_pose_from_ground_truth_nocs_recovers_every_part(toy):
+    """GT segmentation + GT NOCS + rendered depth (sensor model off): every part within 1 deg / 5 mm."""
+    worst_r = worst_t = 0.0
+    n = 0
+    for _, inst, c in eval_instances([toy], CropParams(num_points=4096)):
+        parents = {k: int(p) for k, p in enumerate(c["part_parent"]) if p}
+        jprob = np.eye(3)[c["jtype"]]
+        est = estimate_parts(c["xyz"].astype(float), c["seg"], c["nocs"].astype(float), jprob,
+                             c["axis"].astype(float), c["loc"].astype(float), parents=parents)
+        visible = [int(k) for k in np.unique(c["seg"]) if k > 0 and (c["seg"] == k).sum() >= 16]
+        assert set(visible) <= set(est)
+        for k in visible:
+            r, t, _ = pose_errors(est[k].pose, gt_pose(c, k))
+            worst_r, worst_t = max(worst_r, r), max(worst_t, t)
+            n += 1
+            assert r < 1.0 and t < 0.005, (inst["model_id"], k, r, t)
+            if c["part_jtype"][k] > 0 and parents.get(k):
+                link = {p["part_id"]: p["link"] for p in inst["parts"]}[k]
+                j = {j["child"]: j for j in inst["joints"]}[link]
+                a = np.asarray(j["axis_cam"]) / np.linalg.norm(j["axis_cam"])
+                assert np.degrees(np.arccos(np.clip(est[k].axis_cam @ a, -1, 1))) < 1.0
+    log.info("GT-NOCS pose recovery over %d parts: worst %.3f deg, %.2f mm", n, worst_r, 1000 * worst_t)
+    assert n >= 10
+
+
+def test_kinematic_refinement_improves_a_perturbed_start(toy):
+    """Noisy NOCS (2 % of the part size) and a start 6 deg / 1 cm off: the joint-constrained least
+    squares lands nearer the truth than the start, and no worse than refining each part alone,
+    with the constraints met."""
+    rng = np.random.default_rng(7)
+    start_r, free_r, kin_r, start_t, kin_t, viol_start, viol_kin = [], [], [], [], [], [], []
+    for _, _, c in eval_instances([toy], CropParams(num_points=2048)):
+        parents = {k: int(p) for k, p in enumerate(c["part_parent"]) if p}
+        fits, gts = {}, {}
+        for k in np.unique(c["seg"]):
+            m = c["seg"] == k
+            if k == 0 or m.sum() < 30:
+                continue
+            gt = gt_pose(c, k)
+            noisy = c["nocs"][m] + rng.normal(0, 0.02, (m.sum(), 3))
+            axis = rng.normal(size=3)
+            angle = np.radians(6.0)
+            from scipy.spatial.transform import Rotation
+
+            dR = Rotation.from_rotvec(axis / np.linalg.norm(axis) * angle).as_matrix()
+            start = Similarity(dR @ gt.R, gt.t + rng.normal(0, 0.01 / np.sqrt(3), 3), gt.s)
+            fits[int(k)] = PartFit(noisy, c["xyz"][m].astype(float), start)
+            gts[int(k)] = gt
+        joints = [JointConstraint(parents[k], k, "revolute" if c["part_jtype"][k] == 2 else "prismatic",
+                                  c["part_axis"][k].astype(float))
+                  for k in fits if parents.get(k) in fits and c["part_jtype"][k] > 0]
+        if not joints:
+            continue
+        free = refine_kinematic(fits, [])
+        kin = refine_kinematic(fits, joints)
+        viol_start.append(np.mean(constraint_violation({k: f.pose for k, f in fits.items()}, joints)))
+        viol_kin.append(np.mean(constraint_violation(kin, joints)))
+        for k in fits:
+            start_r.append(pose_errors(fits[k].pose, gts[k])[0])
+            start_t.append(pose_errors(fits[k].pose, gts[k])[1])
+            free_r.append(pose_errors(free[k], gts[k])[0])
+            kin_r.append(pose_errors(kin[k], gts[k])[0])
+            kin_t.append(pose_errors(kin[k], gts[k])[1])
+    log.info("rotation error deg: start %.2f, per part %.2f, kinematic %.2f; translation mm: start %.1f, "
+             "kinematic %.1f; constraint violation deg: start %.2f, kinematic %.3f (%d parts)",
+             np.mean(start_r), np.mean(free_r), np.mean(kin_r), 1000 * np.mean(start_t),
+             1000 * np.mean(kin_t), np.mean(viol_start), np.mean(viol_kin), len(kin_r))
+    assert len(kin_r) >= 6
+    assert np.mean(kin_r) < 0.5 * np.mean(start_r)
+    assert np.mean(kin_t) < 0.5 * np.mean(start_t)
+    assert np.mean(kin_r) <= np.mean(free_r) + 1e-6
+    assert np.mean(viol_kin) < 0.1 * np.mean(viol_start)
+
+
+def test_oracle_predictions_score_every_found_part_in_reart_data_evaluate(toy):
+    """Labels in place of the network's outputs, through the whole inference path (RANSAC, guessed
+    kinematic tree, checked refinement, prediction format) into ``reart_data.evaluate``: every
+    part found is within 5 deg / 5 cm, so AP equals the share of parts found."""
+    pytest.importorskip("reart_data.evaluate")
+    from reart_data.evaluate import evaluate
+    from reartnocs.train import instance_prediction
+
+    preds: dict = {}
+    for sample, inst, c in eval_instances([toy], CropParams(num_points=1024)):
+        p = {"seg": c["seg"], "seg_prob": np.ones(len(c["seg"])), "nocs": c["nocs"],
+             "jtype_prob": np.eye(3)[c["jtype"]], "axis": c["axis"], "loc": c["loc"]}
+        preds.setdefault(sample.key, []).append(instance_prediction(inst, c, p))
+    res = evaluate(preds, toy)
+    assert "box" in res.metrics
+    for cat, m in res.metrics.items():
+        n = res.counts[cat]
+        found = 100.0 * n["n_pred"] / n["n_gt"]
+        assert found > 30, (cat, n)
+        assert m["AP_5deg5cm"] == pytest.approx(found, abs=0.5), (cat, m["AP_5deg5cm"], n)
+        assert m["joint_type_acc"] == 100.0
+
+
+# ------------------------------------------------------------------------------- train and eval
+
+
+def test_train_resume_and_eval_end_to_end(toy, tmp_path, capsys):
+    """The CLI: a tiny config trains a few steps, writes atomic checkpoints, resumes where it
+    stopped (mid-epoch and at an epoch's end), and ``eval`` prints the paper's table from
+    reart_data's metrics."""
+    import yaml
+
+    from reartnocs.cli import main
+    from reartnocs.train import load_checkpoint
+
+    cfg = {
+        "data": {"train": [str(toy)], "val": [str(toy)], "unseen_models": []},
+        "model": {"num_points": 256, "max_parts": 8, "width": 0.25, "npoints": [64, 16, 8],
+                  "radii": [0.2, 0.4, 0.8], "nsamples": [16, 16, 8], "head_channels": 32},
+        "train": {"epochs": 1, "batch_size": 2, "workers": 1, "lr": 0.003, "seed": 0,
+                  "max_steps_per_epoch": 2, "checkpoint_every": 1, "val_batches": 2},
+        "out": str(tmp_path / "run"),
+    }
+    path = tmp_path / "cfg.yaml"
+    # a time limit stops it after its first step, mid-epoch, with a checkpoint
+    path.write_text(yaml.safe_dump({**cfg, "train": {**cfg["train"], "max_minutes": 1e-6}}))
+    assert main(["-q", "train", str(path)]) == 0
+    state = load_checkpoint(tmp_path / "run" / "last.pt")
+    assert (state["epoch"], state["step"], state["global_step"]) == (0, 1, 1)
+    path.write_text(yaml.safe_dump(cfg))
+    assert main(["-q", "train", str(path)]) == 0                       # resumes mid-epoch
+    state = load_checkpoint(tmp_path / "run" / "last.pt")
+    assert state["epoch"] == 1 and state["global_step"] == 2
+    assert state["unseen_models"] == ["laptop_10040"]      # the manifest's unseen split is held out
+    assert not list((tmp_path / "run").glob(".*part*"))    # no temporary files left
+    assert "val" in state["history"][-1]
+    assert main(["-q", "train", str(path), "--epochs", "2"]) == 0      # resumes: one more epoch
+    state = load_checkpoint(tmp_path / "run" / "last.pt")
+    assert state["epoch"] == 2 and state["global_step"] == 4 and len(state["history"]) == 2
+    capsys.readouterr()
+    assert main(["-q", "eval", str(tmp_path / "run" / "last.pt"), str(toy), "--out", str(tmp_path / "ev"),
+                 "--limit", "3"]) == 0
+    printed = capsys.readouterr().out
+    report = json.loads((tmp_path / "ev" / "report.json").read_text())
+    entry = report["datasets"][str(toy)]
+    assert entry["simple"]["instances"] == 3 and "simple:" in printed
+    if importlib.util.find_spec("reart_data.evaluate") is not None:   # the paper's metrics (AP)
+        assert "Rotation Error" in printed and "paper" in entry
+        assert (tmp_path / "ev" / f"predictions_{toy.name}.jsonl").is_file()
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(yaml.safe_dump({**cfg, "train": {"epochz": 1}}))
+    assert main(["-q", "train", str(bad)]) == 2
+
+
+def test_shipped_configs_load():
+    from pathlib import Path
+
+    from reartnocs.train import load_config
+
+    root = Path(__file__).resolve().parents[1] / "configs"
+    for name in ("reartnocs_toy.yaml", "reartnocs_full.yaml"):
+        cfg = load_config(root / name)
+        assert cfg.train.weights == [1, 10, 1, 0.5, 1] and cfg.model.max_parts == 8
+        assert set(cfg.data.unseen_models) == {"laptop_10040", "eyeglasses_101287"}
