@@ -43,6 +43,7 @@ class Report:
     samples: int = 0
     instances: int = 0
     nocs_errors_mm: list[np.ndarray] = field(default_factory=list)
+    noisy_nocs_errors_mm: list[np.ndarray] = field(default_factory=list)  # reported, not judged
     joint_errors: list[tuple[float, float]] = field(default_factory=list)  # (mm, deg)
     failures: list[str] = field(default_factory=list)
     noisy_samples: int = 0
@@ -51,16 +52,19 @@ class Report:
     def ok(self) -> bool:
         return not self.failures
 
-    def nocs_stats(self) -> tuple[float, float, int]:
-        if not self.nocs_errors_mm:
+    def nocs_stats(self, noisy: bool = False) -> tuple[float, float, int]:
+        """(median, 99th percentile, count) of the NOCS reprojection errors in mm."""
+        errs = self.noisy_nocs_errors_mm if noisy else self.nocs_errors_mm
+        if not errs:
             return float("nan"), float("nan"), 0
-        e = np.concatenate(self.nocs_errors_mm)
+        e = np.concatenate(errs)
         if e.size == 0:
             return float("nan"), float("nan"), 0
         return float(np.median(e)), float(np.percentile(e, 99)), int(e.size)
 
     def table(self, thresholds: Thresholds) -> str:
         med, p99, n = self.nocs_stats()
+        nmed, np99, _ = self.nocs_stats(noisy=True)
         jmm = max((e[0] for e in self.joint_errors), default=0.0)
         jdeg = max((e[1] for e in self.joint_errors), default=0.0)
         rows = [
@@ -72,6 +76,7 @@ class Report:
             ("joint error max (mm / deg)", f"{jmm:.4f} / {jdeg:.4f}",
              f"< {thresholds.joint_mm} / {thresholds.joint_deg}"),
             ("samples with a depth-sensor model (NOCS not judged)", f"{self.noisy_samples}", ""),
+            ("  their NOCS reprojection median / p99 (mm)", f"{nmed:.2f} / {np99:.2f}", "(sensor noise)"),
             ("failures", f"{len(self.failures)}", "0"),
         ]
         w = max(len(r[0]) for r in rows)
@@ -163,6 +168,7 @@ def check_sample(sample: Sample, report: Report, th: Thresholds, where: str) -> 
     errs = nocs_errors_mm(sample)
     if lab.get("depth_sensor_model"):
         report.noisy_samples += 1
+        report.noisy_nocs_errors_mm.append(errs)
     else:
         report.nocs_errors_mm.append(errs)
         if errs.size and np.median(errs) > th.nocs_median_mm * 3:
