@@ -218,13 +218,9 @@ class JobWorker:
             feet.append(shapely.MultiPoint(pts[:, :2]).convex_hull)
         union = shapely.union_all(feet)
         center = np.asarray(union.centroid.coords[0])
-        free = desk_b.free_region(self.placer.params.gap_m)
-        if free.is_empty:
-            return None
-        from .placement import _sample_in
-
-        spots = _sample_in(free, 30, rng)
-        for spot in spots:
+        gap = self.placer.params.gap_m
+        free = desk_b.free_region(gap)
+        for spot in desk_b.sample_free(30, gap, rng):
             yaw = float(rng.uniform(-np.pi, np.pi))
             moved = affinity.translate(affinity.rotate(union, yaw, origin=tuple(center), use_radians=True),
                                        *(spot - center))
