@@ -64,6 +64,58 @@ def cmd_show(args: argparse.Namespace) -> int:
     return 0
 
 
+def _inspect_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("path", type=Path, help="a URDF, or an RGB-D frame (its depth image or a reart folder)")
+    p.add_argument("--layout", default=None, help="frame layout: reart, ucn, ycbv, tum, nyu, sun (guessed)")
+    p.add_argument("--intrinsics", help="intrinsics JSON for a frame whose layout has none")
+
+
+def _guess_layout(path: Path) -> str:
+    if path.is_dir() or path.name == "frame.json":
+        return "reart"
+    name = path.name.lower()
+    for layout, hint in (("nyu", ".pgm"), ("tum", "tum"), ("sun", "sun")):
+        if hint in name:
+            return layout
+    folder = path.parent
+    if (folder / "camera_LOV.json").is_file():
+        return "ycbv"
+    return "ucn"
+
+
+def cmd_inspect(args: argparse.Namespace) -> int:
+    """Load a model or a frame the way the toolkit does and summarise it (units and frames stated)."""
+    import numpy as np
+
+    path = args.path
+    if path.suffix.lower() == ".urdf":
+        from .model import ArticulatedModel
+
+        model = ArticulatedModel.from_urdf(path)
+        print(f"{model.name}: {len(model.links)} links, {len(model.joints)} joints, {len(model.parts)} parts "
+              "(model frame = URDF root; model units)")
+        for name, j in model.joints.items():
+            limits = "" if j.lower is None else f" [{j.lower:.4g}, {j.upper:.4g}]"
+            print(f"  joint {name}: {j.type} {j.parent} -> {j.child}, axis {np.round(j.axis, 4).tolist()}{limits}")
+        for name in model.parts:
+            n = model.part_norms[name]
+            print(f"  part {model.part_ids[name]} {name}: NOCS centre {np.round(n.center, 4).tolist()}, "
+                  f"diagonal {n.scale:.4g}")
+        return 0
+    from .rgbd import load_frame
+
+    frame = load_frame(path, args.layout or _guess_layout(path), intrinsics=args.intrinsics)
+    d = frame.depth[np.isfinite(frame.depth)]
+    K = frame.intrinsics
+    print(f"{frame.name}: {K.width}x{K.height}, fx {K.fx:.2f} fy {K.fy:.2f} cx {K.cx:.2f} cy {K.cy:.2f} (pixels)")
+    if d.size:
+        print(f"  depth: {100 * d.size / frame.depth.size:.1f}% valid, median {np.median(d):.3f} m, "
+              f"1st-99th percentile {np.percentile(d, 1):.3f}-{np.percentile(d, 99):.3f} m")
+    else:
+        print("  depth: no valid pixel")
+    return 0
+
+
 def _demo_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", type=Path, default=Path("out/demo"), help="output folder")
 
@@ -147,6 +199,8 @@ COMMANDS: dict[str, Command] = {
                  _validate_args, cmd_validate),
     "show": ("draw samples' overlays (masks, part axes, 3D boxes, joint axes) into a PNG",
              _show_args, cmd_show),
+    "inspect": ("load a URDF or an RGB-D frame as the toolkit does and summarise it", _inspect_args,
+                cmd_inspect),
     "demo": ("render a procedural box with a hinged lid at several joint states (a first look)",
              _demo_args, cmd_demo),
     "export": ("export a dataset for other trainers: COCO instances (RLE masks) or BOP scene folders",
