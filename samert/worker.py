@@ -166,10 +166,13 @@ class JobWorker:
         rejected: Counter = Counter()
         scene = None
         if group != index and self._arrangement is not None and self._arrangement[0] == group:
-            bg_id = ids[int(rng.integers(len(ids)))]
-            scene = self.replace(self._arrangement[1], self._arrangement[2], bg_id, rng)
-            if scene is None:
-                rejected["re-placement did not fit"] += 1
+            # Another desk if the arrangement fits one of a few tried; else its own desk, moved.
+            _, settled, home = self._arrangement
+            for bg_id in [ids[int(i)] for i in rng.integers(len(ids), size=3)] + [home]:
+                scene = self.replace(settled, home, bg_id, rng)
+                if scene is not None:
+                    break
+                rejected["re-placement did not fit another desk"] += 1
         if scene is None:
             bg_seed = sample_seed(cfg, group) if group != index else seed
             for attempt in range(len(ids)):
@@ -220,8 +223,10 @@ class JobWorker:
         center = np.asarray(union.centroid.coords[0])
         gap = self.placer.params.gap_m
         free = desk_b.free_region(gap)
-        for spot in desk_b.sample_free(30, gap, rng):
-            yaw = float(rng.uniform(-np.pi, np.pi))
+        tries = [(spot, float(rng.uniform(-np.pi, np.pi))) for spot in desk_b.sample_free(30, gap, rng)]
+        if to_id == from_id:  # on its own desk: the settled place itself, unmoved, as a last try
+            tries.append((center, 0.0))
+        for spot, yaw in tries:
             moved = affinity.translate(affinity.rotate(union, yaw, origin=tuple(center), use_radians=True),
                                        *(spot - center))
             if not free.contains(moved):
