@@ -10,6 +10,6 @@ backgrounds:
   library: ../assets/backgrounds
 placement:
   objects_per_image: [3, 5]
-  images_per_arrangement: 2
+  images_per_arrangement: 4
 noise:
   enabled: true

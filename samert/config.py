@@ -46,7 +46,7 @@ class PlacementConfig:
     joint_sampling: str = "uniform"            # uniform | rest | limits: how joint states are drawn
     drop_height_m: float = 0.02
     max_tries: int = 20                        # placement/physics attempts per scene
-    images_per_arrangement: int = 2            # settle once, re-place on other desks, this many images
+    images_per_arrangement: int = 4            # settle once, re-place on other desks, this many images
 
 
 @dataclass
@@ -253,7 +253,7 @@ placement:
   joint_sampling: uniform  # uniform within limits | rest | limits (either end)
   drop_height_m: 0.02
   max_tries: 20          # placement + physics attempts per scene before giving up on it
-  images_per_arrangement: 2  # settle once, re-place on other desks for this many images
+  images_per_arrangement: 4  # settle once, re-place on other desks for this many images
 
 lights:
   count: [1, 3]          # directional lights, random directions and colours
