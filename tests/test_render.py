@@ -2,6 +2,10 @@
 
 from __future__ import annotations
 
+import os
+import subprocess
+import sys
+
 import numpy as np
 import pytest
 import trimesh
@@ -220,3 +224,36 @@ def test_orthographic_view_depth_makes_shadows():
     floor = np.array([[0.0, 0.0, 1.1], [0.04, -0.04, 1.1], [0.07, 0.0, 1.1], [0.0, -0.2, 1.1]])
     s = shadow_mask(floor, depth, T_view_cam, 0.1, 0.004)
     assert s.tolist() == [1.0, 1.0, 0.0, 0.0]
+
+
+_PLANE_SCRIPT = """
+import numpy as np, trimesh
+from reart_data.camera import Intrinsics
+from reart_data.render import Renderer, RenderItem, RenderMesh
+from reart_data.render.context import PLATFORM
+from reart_data.transforms import make_T
+v = np.array([[-9, -9, 0], [9, -9, 0], [9, 9, 0], [-9, 9, 0]], float)
+mesh = RenderMesh.from_trimesh(trimesh.Trimesh(v, [[0, 2, 1], [0, 3, 2]], process=False))
+for backend in ("gl", "pyrender"):
+    out = Renderer(Intrinsics(500, 500, 79.5, 59.5, 160, 120), backend=backend).render(
+        [RenderItem(mesh, make_T(t=[0, 0, 1.0]))])
+    print(PLATFORM, backend, float(np.abs(out.depth - 1.0).max()))
+"""
+
+
+@pytest.mark.parametrize("platform", ["egl", "osmesa"])
+def test_both_gl_platforms_render(platform):
+    env = {**os.environ, "REART_GL_PLATFORM": platform}
+    out = subprocess.run([sys.executable, "-c", _PLANE_SCRIPT], env=env, capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    lines = [ln.split() for ln in out.stdout.splitlines()]
+    assert [ln[:2] for ln in lines] == [[platform, "gl"], [platform, "pyrender"]]
+    assert all(float(ln[2]) < 1e-4 for ln in lines)
+
+
+def test_unknown_platform_is_one_clear_line():
+    env = {**os.environ, "REART_GL_PLATFORM": "vulkan"}
+    out = subprocess.run([sys.executable, "-m", "reart_data.cli", "demo", "--out", "/nonexistent/x"], env=env,
+                         capture_output=True, text=True, timeout=120)
+    assert out.returncode == 2 and "Traceback" not in out.stderr
+    assert "REART_GL_PLATFORM='vulkan': expected 'egl' or 'osmesa'" in out.stderr
