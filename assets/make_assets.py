@@ -1,0 +1,257 @@
+#!/usr/bin/env python
+"""Rebuild the bundled assets (``assets/models``, ``assets/backgrounds``) from nothing.
+
+    .venv/bin/python assets/make_assets.py                 # both libraries, into assets/
+    .venv/bin/python assets/make_assets.py --only models --preview /tmp/assets_preview
+
+Models. Every model is made the way an annotator makes one from a scan (``assets/faom_build.py``,
+``docs/assets.md``): the procedural parts (``assets/shapes.py``) are merged into ONE scan-like
+mesh (vertex colours, no part information), which goes through FAOM: a project from the scan,
+segmentation steps, joint proposals, a deliberately imperfect first joint guess that FAOM's check
+rejects, refine, check again, export of the URDF package. The per-face truth of the parts and the
+true joints are kept only to verify what FAOM produced (segmentation exact, refined joints on the
+designed ones); ``models/build_report.json`` records it all.
+
+Backgrounds. Rendered tabletop scenes (``assets/scenes.py``) with a depth-sensor model, stored as
+a samert background library in the ``reart`` frame layout; each frame keeps its rendered truth
+(the desk plane) in ``frame.json`` ``source.truth``. They are SYNTHETIC stand-ins; real captures
+are the user's to bring.
+
+Deterministic: fixed seeds, no clocks or absolute paths in any file; rerunning gives the same
+bytes (checked by ``--check-determinism``). Each library is written into a temporary sibling
+folder and renamed into place, so ``assets/models`` and ``assets/backgrounds`` are either the old
+or the new complete library, never half of one. Frames and units: metres, radians; model frame
+z up, x to the object's front; camera frames OpenCV.
+"""
+
+from __future__ import annotations
+
+import argparse
+import hashlib
+import json
+import logging
+import os
+import shutil
+import sys
+import tempfile
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+import trimesh
+from tqdm import tqdm
+
+HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE))
+sys.path.insert(0, str(HERE.parent))
+
+import scenes  # noqa: E402  (siblings of this script)
+import shapes  # noqa: E402
+from shapes import JointSpec, ModelSpec  # noqa: E402
+
+from reart_data.transforms import axis_angle, make_T  # noqa: E402
+
+log = logging.getLogger("make_assets")
+
+MODELS_FORMAT = "reart.assets.models/1"
+SEED = 20240601
+# One unseen model per category (held out for validation, as ReArt-48 held out 11 of 48).
+UNSEEN = ("box_03", "stapler_03", "cutter_03", "drawer_03", "scissors_03")
+# The seed's category names (seed_faom/urdf_metas.json) where they differ from ours.
+SEED_CATEGORY = {"scissors": "scissor"}
+
+
+# ------------------------------------------------------------------------------- small helpers
+
+def sha256_file(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def write_json(path: Path, data: object) -> None:
+    """Stable JSON (sorted keys, 1-space indent, trailing newline)."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(data, indent=1, sort_keys=True, allow_nan=False) + "\n")
+
+
+def swap_into_place(tmp: Path, final: Path) -> None:
+    """Replace folder ``final`` by the complete folder ``tmp`` (same parent) with renames only."""
+    os.chmod(tmp, 0o755)  # mkdtemp makes 0700 folders
+    old = None
+    if final.exists():
+        old = Path(tempfile.mkdtemp(prefix=f".{final.name}.", suffix=".old", dir=final.parent))
+        os.replace(final, old / final.name)
+    os.replace(tmp, final)
+    if old is not None:
+        shutil.rmtree(old, ignore_errors=True)
+
+
+def joint_transform(j: JointSpec, q: float) -> np.ndarray:
+    """4x4 motion (MODEL frame) of joint ``j``'s child at state ``q`` relative to rest."""
+    if j.type == "revolute":
+        R = axis_angle(j.axis, q)
+        return make_T(R, j.origin - R @ j.origin)
+    return make_T(t=j.axis * q)
+
+
+# ------------------------------------------------------------------------------ annotator input
+
+def scan_mesh(spec: ModelSpec, rng: np.random.Generator) -> tuple[trimesh.Trimesh, np.ndarray]:
+    """The parts merged into one scan-like mesh (MODEL frame, metres, vertex colours with a
+    scanner's albedo unevenness) and the true part index (0-based, ``spec.parts`` order) per face.
+    The mesh itself carries no part information: that is what segmentation recovers."""
+    meshes, labels = [], []
+    for k, mesh in enumerate(spec.parts.values()):
+        meshes.append(shapes.mottle(mesh, rng, 0.05))
+        labels.append(np.full(len(mesh.faces), k, np.int32))
+    merged = trimesh.util.concatenate(meshes)
+    return merged, np.concatenate(labels)
+
+
+def perturbed_guess(spec: ModelSpec, rng: np.random.Generator, tilt_deg: tuple[float, float] = (2.0, 4.0),
+                    shift_m: tuple[float, float] = (0.002, 0.004)) -> list[JointSpec]:
+    """A deliberately imperfect first joint guess, as an annotator clicks it: each axis tilted by
+    ``tilt_deg`` (degrees) about a random perpendicular; a revolute axis line moved by ``shift_m``
+    (metres) in a random direction perpendicular to it (MODEL frame)."""
+    out = []
+    for j in spec.joints:
+        perp = np.cross(j.axis, rng.normal(size=3))
+        perp /= np.linalg.norm(perp)
+        axis = axis_angle(perp, np.radians(rng.uniform(*tilt_deg))) @ j.axis
+        origin = j.origin.copy()
+        if j.type == "revolute":
+            d = np.cross(j.axis, rng.normal(size=3))
+            origin = origin + rng.uniform(*shift_m) * d / np.linalg.norm(d)
+        out.append(JointSpec(j.name, j.type, j.parent, j.child, origin, axis / np.linalg.norm(axis),
+                             j.lower, j.upper))
+    return out
+
+
+# ------------------------------------------------------------------------------------ models
+
+BuildModel = Callable[[ModelSpec, Path, Path, np.random.Generator], dict]
+
+
+def build_models(out_dir: Path, build_one: BuildModel, only: list[str] | None = None,
+                 progress: bool = True) -> list[dict]:
+    """Build every catalogue model into ``out_dir/<category>/<model_id>/`` and write
+    ``out_dir/index.json``. ``build_one(spec, model_dir, work_dir, rng)`` returns the model's
+    build record (what FAOM did, before/after figures)."""
+    specs = [s for s in shapes.catalogue() if not only or s.model_id in only]
+    records = []
+    with tempfile.TemporaryDirectory(prefix="make_assets_work_") as work_root:
+        for k, spec in enumerate(tqdm(specs, desc="models", unit="model", disable=not progress)):
+            rng = np.random.default_rng([SEED, k])
+            model_dir = out_dir / spec.category / spec.model_id
+            rec = build_one(spec, model_dir, Path(work_root) / spec.model_id, rng)
+            records.append(rec)
+    entries = []
+    for spec, rec in zip(specs, records, strict=True):
+        entries.append({"id": spec.model_id, "category": spec.category,
+                        "seed_category": SEED_CATEGORY.get(spec.category, spec.category),
+                        "urdf": rec["urdf"], "split": "unseen" if spec.model_id in UNSEEN else "seen",
+                        "description": spec.description,
+                        "joints": [{"name": j.name, "type": j.type} for j in spec.joints]})
+    write_json(out_dir / "index.json", {"format": MODELS_FORMAT, "synthetic": True,
+                                        "generator": "assets/make_assets.py", "models": entries})
+    write_json(out_dir / "build_report.json", {"models": records})
+    return records
+
+
+# -------------------------------------------------------------------------------- backgrounds
+
+def build_backgrounds(out_dir: Path, only: list[str] | None = None, progress: bool = True) -> list[str]:
+    """Render every catalogue background into a samert background library at ``out_dir``:
+    ``library.json`` + ``frames/<id>/`` (reart layout, depth in millimetres)."""
+    from reart_data.render import Renderer
+    from reart_data.rgbd import save_frame
+    from samert.backgrounds import LIBRARY_FORMAT, BackgroundRecord
+
+    specs = [s for s in scenes.catalogue() if not only or s.bg_id in only]
+    records = []
+    with Renderer(specs[0].K) as renderer:
+        for spec in tqdm(specs, desc="backgrounds", unit="frame", disable=not progress):
+            frame = scenes.render_background(spec, renderer)
+            rel = f"frames/{spec.bg_id}"
+            save_frame(out_dir / rel, frame, depth_scale=0.001)
+            K = frame.intrinsics
+            records.append(BackgroundRecord(id=spec.bg_id, name=spec.bg_id, path=rel, width=K.width,
+                                            height=K.height, K=np.round(K.K, 6).tolist(), depth_scale=0.001,
+                                            layout="reart", source=frame.source))
+    write_json(out_dir / "library.json", {"format": LIBRARY_FORMAT, "synthetic": True,
+                                          "frames": [r.to_dict() for r in records]})
+    return [r.id for r in records]
+
+
+# ----------------------------------------------------------------------------------- checking
+
+def tree_digest(root: Path) -> dict[str, str]:
+    """Relative path -> SHA-256 of every file under ``root``."""
+    return {str(p.relative_to(root)): sha256_file(p) for p in sorted(root.rglob("*")) if p.is_file()}
+
+
+def total_size(root: Path) -> int:
+    return sum(p.stat().st_size for p in root.rglob("*") if p.is_file())
+
+
+# --------------------------------------------------------------------------------------- main
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--out", type=Path, default=HERE, help="assets folder (default: this script's folder)")
+    ap.add_argument("--only", choices=("models", "backgrounds"), help="rebuild one library only")
+    ap.add_argument("--ids", nargs="*", help="build only these model / background ids (for development)")
+    ap.add_argument("--preview", type=Path, help="also write contact sheets of the results to this folder")
+    ap.add_argument("--check-determinism", action="store_true",
+                    help="build twice into temporary folders and compare every file's bytes")
+    ap.add_argument("--quiet", "-q", action="store_true")
+    args = ap.parse_args(argv)
+    if args.ids and args.out.resolve() == HERE:
+        ap.error("--ids builds a partial library: give another --out (e.g. /tmp/assets)")
+    logging.basicConfig(level=logging.WARNING if args.quiet else logging.INFO, format="%(message)s")
+    progress = not args.quiet
+    from faom_build import build_with_faom  # noqa: PLC0415
+
+    def build(root: Path) -> None:
+        if args.only in (None, "models"):
+            tmp = Path(tempfile.mkdtemp(prefix=".models.", suffix=".part", dir=root))
+            try:
+                build_models(tmp, build_with_faom, args.ids, progress)
+                swap_into_place(tmp, root / "models")
+            except BaseException:
+                shutil.rmtree(tmp, ignore_errors=True)
+                raise
+        if args.only in (None, "backgrounds"):
+            tmp = Path(tempfile.mkdtemp(prefix=".backgrounds.", suffix=".part", dir=root))
+            try:
+                build_backgrounds(tmp, args.ids, progress)
+                swap_into_place(tmp, root / "backgrounds")
+            except BaseException:
+                shutil.rmtree(tmp, ignore_errors=True)
+                raise
+
+    if args.check_determinism:
+        with tempfile.TemporaryDirectory(prefix="make_assets_det_") as d:
+            a, b = Path(d) / "a", Path(d) / "b"
+            a.mkdir()
+            b.mkdir()
+            build(a)
+            build(b)
+            da, db = tree_digest(a), tree_digest(b)
+            differ = sorted(k for k in set(da) | set(db) if da.get(k) != db.get(k))
+            print(f"determinism: {len(da)} files, {len(differ)} differ" + "".join(f"\n  {k}" for k in differ))
+            return 1 if differ else 0
+    args.out.mkdir(parents=True, exist_ok=True)
+    build(args.out)
+    for name in ("models", "backgrounds"):
+        if (args.out / name).is_dir():
+            print(f"{args.out / name}: {total_size(args.out / name) / 2**20:.2f} MiB")
+    if args.preview:
+        from preview import write_previews  # noqa: PLC0415
+
+        for path in write_previews(args.out, args.preview):
+            print(f"preview: {path}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
