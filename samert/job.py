@@ -62,7 +62,7 @@ class Summary:
             lines.append("time per stage (all workers): " + ", ".join(
                 f"{k} {v:.1f} s ({100 * v / total:.0f}%)" for k, v in self.times.items() if v > 0))
         if self.rejected:
-            lines.append("rejected placements: "
+            lines.append("placement: "
                          + ", ".join(f"{k} {v}" for k, v in sorted(self.rejected.items())))
         for id_, why in self.skipped_backgrounds:
             lines.append(f"skipped background {id_}: {why}")

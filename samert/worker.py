@@ -172,7 +172,8 @@ class JobWorker:
                 scene = self.replace(settled, home, bg_id, rng)
                 if scene is not None:
                     break
-                rejected["re-placement did not fit another desk"] += 1
+            if scene is not None and bg_id == home:
+                rejected["arrangement fit no other desk (reused on its own)"] += 1
         if scene is None:
             bg_seed = sample_seed(cfg, group) if group != index else seed
             for attempt in range(len(ids)):
