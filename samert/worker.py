@@ -166,14 +166,14 @@ class JobWorker:
         rejected: Counter = Counter()
         scene = None
         if group != index and self._arrangement is not None and self._arrangement[0] == group:
-            # Another desk if the arrangement fits one of a few tried; else its own desk, moved.
+            # The settled instances re-placed on one of a few desks tried (their own desk last).
             _, settled, home = self._arrangement
             for bg_id in [ids[int(i)] for i in rng.integers(len(ids), size=3)] + [home]:
                 scene = self.replace(settled, home, bg_id, rng)
                 if scene is not None:
                     break
-            if scene is not None and bg_id == home:
-                rejected["arrangement fit no other desk (reused on its own)"] += 1
+            if scene is None:
+                rejected["settled instances fit no desk tried: settled anew"] += 1
         if scene is None:
             bg_seed = sample_seed(cfg, group) if group != index else seed
             for attempt in range(len(ids)):
@@ -202,8 +202,10 @@ class JobWorker:
         return scene, bg_id, rejected
 
     def replace(self, scene, from_id: str, to_id: str, rng: np.random.Generator):
-        """The settled arrangement moved rigidly (yaw + shift in the plane) onto another desk, or
-        None if no tried placement keeps every footprint inside that desk's free region."""
+        """The settled instances moved onto another desk, each rigidly in the plane (its own yaw
+        and spot), or None if some instance finds no spot inside that desk's free region clear of
+        the others. Every instance rests on the desk alone (placement rejects any that rests on
+        another), so a settled pose turned about the plane normal and shifted stays at rest."""
         import copy
 
         import shapely
@@ -215,33 +217,33 @@ class JobWorker:
         _, desk_b = self.frame_and_desk(to_id)
         T_a_cam = invert(desk_a.T_cam_desk)
         prepared = {p.entry.id: p for p in self.placer.prepared()}
-        feet = []
-        for inst in scene.instances:
-            prep = prepared[inst.model_id]
-            pts = apply(T_a_cam @ inst.T_cam_model, prep.collision_points(inst.joint_state, inst.scale))
-            feet.append(shapely.MultiPoint(pts[:, :2]).convex_hull)
-        union = shapely.union_all(feet)
-        center = np.asarray(union.centroid.coords[0])
         gap = self.placer.params.gap_m
         free = desk_b.free_region(gap)
-        tries = [(spot, float(rng.uniform(-np.pi, np.pi))) for spot in desk_b.sample_free(30, gap, rng)]
-        if to_id == from_id:  # on its own desk: the settled place itself, unmoved, as a last try
-            tries.append((center, 0.0))
-        for spot, yaw in tries:
-            moved = affinity.translate(affinity.rotate(union, yaw, origin=tuple(center), use_radians=True),
-                                       *(spot - center))
-            if not free.contains(moved):
-                continue
-            G = make_T(axis_angle([0, 0, 1], yaw), [0, 0, 0])
+        if free.is_empty:
+            return None
+        out = copy.deepcopy(scene)
+        placed = []
+        for inst in out.instances:
+            prep = prepared[inst.model_id]
+            pts = apply(T_a_cam @ inst.T_cam_model, prep.collision_points(inst.joint_state, inst.scale))
+            foot = shapely.MultiPoint(pts[:, :2]).convex_hull
+            center = np.asarray(foot.centroid.coords[0])
+            for spot in desk_b.sample_free(20, gap, rng):
+                yaw = float(rng.uniform(-np.pi, np.pi))
+                moved = affinity.translate(affinity.rotate(foot, yaw, origin=tuple(center), use_radians=True),
+                                           *(spot - center))
+                if free.contains(moved) and not any(moved.distance(o) < gap for o in placed):
+                    break
+            else:
+                return None
+            placed.append(moved)
+            G = make_T(axis_angle([0, 0, 1], yaw))
             G[:2, 3] = spot - G[:2, :2] @ center
             T = desk_b.T_cam_desk @ G @ T_a_cam
-            out = copy.deepcopy(scene)
-            for inst in out.instances:
-                inst.T_cam_model = T @ inst.T_cam_model
-                inst.T_cam_link = {n: T @ L for n, L in inst.T_cam_link.items()}
-            out.stats = dict(out.stats, replaced_from=from_id)
-            return out
-        return None
+            inst.T_cam_model = T @ inst.T_cam_model
+            inst.T_cam_link = {n: T @ L for n, L in inst.T_cam_link.items()}
+        out.stats = dict(out.stats, replaced_from=from_id)
+        return out
 
 
 def sample_params(cfg: JobConfig):
