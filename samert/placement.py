@@ -1,0 +1,612 @@
+"""Placement: choose models, scales, joint states and spots on a desk, drop them with physics, and
+record the settled scene; plus an engine-independent check of the result.
+
+Frames and units: metres, radians. The desk frame (``Desk.T_cam_desk``: z up along the plane
+normal, the plane at z = 0) is the physics world; the Scene records poses in the OpenCV camera
+frame (``T_cam_x = desk.T_cam_desk @ T_desk_x``), see ``samert.scene``.
+
+Size. A category's size range (``scale_m``) is the diagonal of the model's rest-state tight
+axis-aligned box in the model frame (``ArticulatedModel.object_norm.scale``, the NAOCS
+normaliser), so ``scale = size / diagonal`` metres per model unit. Models stand upright: the
+model frame's +z (PartNet-Mobility's up after its root joint) along the desk normal, any yaw.
+
+One scene (:meth:`ScenePlacer.place`), seeded by ``seed`` only:
+1. N ~ U{objects_per_image}; for each slot a model (uniform over those that fit this desk), a
+   size, joint states (``joint_sampling``), a yaw, and a spot where the instance's footprint
+   (the convex hull of its collision pieces, projected) lies in the desk's free region and
+   ``gap_m`` clear of the edges, the obstacles and the instances already there; its lowest point
+   ``drop_height_m`` above the desk.
+2. All instances fall together and settle (``samert.physics``: static plane and obstacle boxes,
+   joints held at their states).
+3. An instance is rejected if it did not settle, touches anything deeper than
+   ``contact_tolerance_m``, does not touch the desk (it rests on something else), or its settled
+   footprint leaves the free region by more than ``edge_tolerance_m`` (fell off the desk, onto
+   or over an obstacle). Rejected instances are removed and resampled, and the scene falls again
+   (a *try*); after ``max_tries`` tries, rejects are only removed. ``Scene.tries`` counts the
+   tries, ``Scene.stats`` the reasons, steps and times.
+
+Bad input never stops a batch: a model that does not load or has no size range is left out of the
+placer (``ScenePlacer.excluded``); a model too big for a desk is skipped on that desk
+(``stats['skipped_models']``); a desk with no free room raises :class:`PlacementError` naming the
+frame (callers skip it and go on).
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+import weakref
+from collections import Counter
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+import shapely
+import trimesh
+from scipy.spatial import ConvexHull, QhullError
+from shapely import affinity
+from shapely.geometry import MultiPolygon, Polygon
+from shapely.ops import polylabel, unary_union
+
+from reart_data.errors import InputError
+from reart_data.model import ArticulatedModel
+from reart_data.transforms import apply, axis_angle, invert, make_T
+
+from .collision import (
+    ConvexPieces,
+    DecompositionParams,
+    MeshProbe,
+    box_penetration,
+    convex_pieces,
+    merged_mesh,
+    penetration_depth,
+    solid_mesh,
+    surface_points,
+)
+from .desk import Desk
+from .library import ModelEntry
+from .physics import Body, PhysicsParams, PhysicsWorld, physics_urdf, piece_inertia
+from .scene import PlacedInstance, Scene
+
+log = logging.getLogger(__name__)
+
+# Size (rest-state box diagonal, metres) per category; "default" for the others.
+DEFAULT_SCALE_M: dict[str, tuple[float, float]] = {
+    "stapler": (0.10, 0.20), "box": (0.10, 0.25), "laptop": (0.25, 0.40), "eyeglasses": (0.12, 0.17),
+    "trashcan": (0.15, 0.30), "storagefurniture": (0.20, 0.40), "table": (0.20, 0.40),
+    "drawer": (0.20, 0.40), "cutter": (0.12, 0.18), "scissors": (0.12, 0.20),
+}
+JOINT_SAMPLING = ("uniform", "rest", "limits")
+
+
+class PlacementError(InputError):
+    """A desk that takes no instance (no free room, or nothing fitted); names the frame."""
+
+
+@dataclass(frozen=True)
+class PlacementParams:
+    """How scenes are sampled and checked (metres, radians).
+
+    The first six mirror ``samert.config.PlacementConfig`` (see :meth:`from_config`).
+    """
+
+    objects_per_image: tuple[int, int] = (3, 6)
+    scale_m: Mapping[str, tuple[float, float]] = field(default_factory=lambda: dict(DEFAULT_SCALE_M))
+    joint_sampling: str = "uniform"          # uniform within limits | rest | limits (either end)
+    drop_height_m: float = 0.02
+    max_tries: int = 20                      # physics tries (drop + settle) that may add instances
+    gap_m: float = 0.005                     # footprint clearance at the drop
+    spot_tries: int = 40                     # spots tried per model for one slot
+    model_tries: int = 4                     # models tried for one slot before it is given up
+    edge_tolerance_m: float = 0.003          # settled footprint may leave the free region this much
+    contact_tolerance_m: float = 0.001       # physics contacts deeper than this: intersecting
+    touch_m: float = 0.001                   # a desk contact within this: resting on the desk
+    decomposition: DecompositionParams = field(default_factory=DecompositionParams)
+    physics: PhysicsParams = field(default_factory=PhysicsParams)
+
+    def __post_init__(self) -> None:
+        lo, hi = self.objects_per_image
+        if not 1 <= lo <= hi:
+            raise InputError(f"objects_per_image must be [min, max] with 1 <= min <= max, got {[lo, hi]}")
+        for cat, rng in self.scale_m.items():
+            if len(rng) != 2 or not 0 < rng[0] <= rng[1]:
+                raise InputError(f"scale_m[{cat!r}] must be [min, max] metres, got {list(rng)}")
+        if self.joint_sampling not in JOINT_SAMPLING:
+            raise InputError(f"joint_sampling must be one of {', '.join(JOINT_SAMPLING)}, "
+                             f"got {self.joint_sampling!r}")
+        if self.max_tries < 1 or self.spot_tries < 1 or self.model_tries < 1:
+            raise InputError("max_tries, spot_tries and model_tries must be at least 1")
+
+    @classmethod
+    def from_config(cls, cfg, **overrides) -> PlacementParams:
+        """From a job config's ``placement`` section (``samert.config.PlacementConfig``)."""
+        return cls(objects_per_image=tuple(cfg.objects_per_image),
+                   scale_m={k: tuple(v) for k, v in cfg.scale_m.items()},
+                   joint_sampling=cfg.joint_sampling, drop_height_m=float(cfg.drop_height_m),
+                   max_tries=int(cfg.max_tries), **overrides)
+
+    def size_range(self, category: str) -> tuple[float, float] | None:
+        """The size range of a category (or the ``default`` one; None when neither exists)."""
+        rng = self.scale_m.get(category, self.scale_m.get("default"))
+        return None if rng is None else (float(rng[0]), float(rng[1]))
+
+    def to_dict(self) -> dict:
+        d = asdict(self)
+        d["scale_m"] = {k: list(v) for k, v in self.scale_m.items()}
+        d["objects_per_image"] = list(self.objects_per_image)
+        return d
+
+
+# --------------------------------------------------------------------------------- models
+
+@dataclass(eq=False)
+class PreparedModel:
+    """A library model ready to place: its kinematics, convex pieces per part, size range."""
+
+    entry: ModelEntry
+    model: ArticulatedModel
+    pieces: dict[str, ConvexPieces]
+    size_range: tuple[float, float]
+    decompose_seconds: float = 0.0
+
+    @property
+    def diagonal(self) -> float:
+        """Rest-state box diagonal in model units (size = scale * diagonal)."""
+        return float(self.model.object_norm.scale)
+
+    def collision_points(self, q: Mapping[str, float], scale: float) -> np.ndarray:
+        """(N, 3) the pieces' hull vertices in the model frame, metres, at joint states q."""
+        poses = self.model.link_poses(q)
+        return np.concatenate([apply(poses[n], p.points) for n, p in self.pieces.items()]) * scale
+
+    def footprint(self, q: Mapping[str, float], scale: float) -> tuple[Polygon, float]:
+        """Model-frame xy footprint (convex hull of the collision points, metres) and lowest z."""
+        pts = self.collision_points(q, scale)
+        return _hull2d(pts[:, :2]), float(pts[:, 2].min())
+
+
+def prepare_model(entry: ModelEntry, params: PlacementParams, cache: str | Path | None = None
+                  ) -> PreparedModel:
+    """Load a library model and its (cached) convex pieces. InputError names the model."""
+    rng = params.size_range(entry.category)
+    if rng is None:
+        raise InputError(f"no size range for category {entry.category!r} (placement scale_m has no "
+                         "entry for it and no 'default')", entry.id)
+    model = ArticulatedModel.from_urdf(entry.urdf)
+    if not model.parts:
+        raise InputError("model has no visual geometry", entry.id)
+    t0 = time.perf_counter()
+    pieces = {}
+    for name in model.parts:
+        pieces[name] = convex_pieces(merged_mesh(model.links[name].meshes), params.decomposition,
+                                     cache, name=f"{entry.id}/{name}")
+    if not any(piece_inertia(p, 1.0, 1.0) for p in pieces.values()):
+        raise InputError("its collision pieces have no volume: cannot simulate", entry.id)
+    return PreparedModel(entry, model, pieces, rng, time.perf_counter() - t0)
+
+
+def sample_joint_state(model: ArticulatedModel, mode: str, rng: np.random.Generator) -> dict[str, float]:
+    """Actuated joint -> state within its limits: uniform, rest, or one of the limits (either end).
+    Continuous joints: uniform in [-pi, pi) (rest for ``rest``)."""
+    q = {}
+    for name in model.movable_joints:
+        j = model.joints[name]
+        if mode == "rest":
+            q[name] = j.rest
+        elif j.type == "continuous":
+            q[name] = float(rng.uniform(-np.pi, np.pi))
+        elif mode == "limits":
+            q[name] = float(j.lower if rng.random() < 0.5 else j.upper)
+        else:
+            q[name] = float(rng.uniform(j.lower, j.upper))
+    return q
+
+
+def _hull2d(xy: np.ndarray) -> Polygon:
+    try:
+        h = ConvexHull(xy)
+        return Polygon(xy[h.vertices])
+    except (QhullError, ValueError):
+        return shapely.MultiPoint(xy).convex_hull.buffer(1e-4)
+
+
+def _Rz(yaw: float) -> np.ndarray:
+    return axis_angle([0.0, 0.0, 1.0], yaw)
+
+
+# --------------------------------------------------------------------------------- placing
+
+@dataclass(eq=False)
+class _Candidate:
+    prep: PreparedModel
+    scale: float
+    q: dict[str, float]
+    T_desk_model: np.ndarray
+    footprint: Polygon          # desk xy at the drop
+    body: Body | None = None
+    settled_footprint: Polygon | None = None
+
+
+def _sample_in(region, n: int, rng: np.random.Generator) -> np.ndarray:
+    """Up to n points uniform in a polygon (rejection sampling in its bounds)."""
+    x0, y0, x1, y1 = region.bounds
+    out, have = [], 0
+    for _ in range(50):
+        m = int(min(100000, max(64, 2 * (n - have) * (x1 - x0) * (y1 - y0) / max(region.area, 1e-12))))
+        xy = rng.uniform([x0, y0], [x1, y1], size=(m, 2))
+        xy = xy[shapely.contains_xy(region, xy[:, 0], xy[:, 1])]
+        out.append(xy)
+        have += len(xy)
+        if have >= n:
+            break
+    return np.concatenate(out)[:n] if out else np.zeros((0, 2))
+
+
+class ScenePlacer:
+    """Places library models on desks with physics. Keep one per process (it owns a pybullet
+    client); models are loaded and decomposed on first use (decompositions cached on disk)."""
+
+    def __init__(self, models: Sequence[ModelEntry], params: PlacementParams | None = None,
+                 cache: str | Path | None = None):
+        self.params = params or PlacementParams()
+        self.cache = cache
+        self.entries = list(models)
+        if not self.entries:
+            raise InputError("no models to place")
+        self.excluded: dict[str, str] = {}       # model id -> why it is left out
+        self._prepared: dict[str, PreparedModel] = {}
+        self.world = PhysicsWorld(self.params.physics)
+
+    def close(self) -> None:
+        self.world.close()
+
+    def __enter__(self) -> ScenePlacer:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def prepared(self) -> list[PreparedModel]:
+        """Every usable model, prepared (loads and decomposes what is not yet)."""
+        out = []
+        for e in self.entries:
+            if e.id in self.excluded:
+                continue
+            if e.id not in self._prepared:
+                try:
+                    self._prepared[e.id] = prepare_model(e, self.params, self.cache)
+                except InputError as err:
+                    self.excluded[e.id] = str(err)
+                    log.warning("model left out: %s", err)
+                    continue
+                except Exception as err:  # noqa: BLE001 - a bad model must not stop the batch
+                    self.excluded[e.id] = f"{e.id}: cannot prepare ({type(err).__name__}: {err})"
+                    log.warning("model left out: %s", self.excluded[e.id], exc_info=True)
+                    continue
+            out.append(self._prepared[e.id])
+        if not out:
+            raise InputError("no usable model: " + "; ".join(self.excluded.values()))
+        return out
+
+    def model(self, model_id: str) -> ArticulatedModel:
+        return self._prepared[model_id].model
+
+    # ------------------------------------------------------------------------------ scene
+    def place(self, desk: Desk, seed: int, sample_index: int = 0, background_id: str | None = None) -> Scene:
+        """One settled scene on ``desk`` from ``seed`` (same inputs -> same scene, bit for bit)."""
+        P = self.params
+        name = background_id or desk.name
+        t_start = time.perf_counter()
+        rng = np.random.default_rng(seed)
+        models = self.prepared()
+        free = desk.free_region(P.gap_m)
+        if free.is_empty or free.area <= 1e-6:
+            raise PlacementError(f"no free room on the desk (support {desk.support_area_m2:.3f} m^2, "
+                                 f"{len(desk.obstacles)} obstacles, free area with a {P.gap_m * 1000:.0f} mm "
+                                 f"clearance {free.area:.4f} m^2)", name)
+        skipped: dict[str, str] = {}
+        fitting = []
+        free_r = _inradius(free)
+        for m in models:
+            fp, _ = m.footprint(m.model.rest_state(), m.size_range[0] / m.diagonal)
+            if fp.area > free.area or _inradius(fp) > free_r:
+                skipped[m.entry.id] = (
+                    f"too big for this desk: at its smallest size ({m.size_range[0]:.2f} m) its footprint "
+                    f"is {fp.area:.4f} m^2 holding a {2 * _inradius(fp):.3f} m disc; the free region is "
+                    f"{free.area:.4f} m^2 and holds no disc over {2 * free_r:.3f} m")
+                log.info("%s: model %s %s", name, m.entry.id, skipped[m.entry.id])
+            else:
+                fitting.append(m)
+        if not fitting:
+            raise PlacementError("no model fits the free region of the desk (" +
+                                 "; ".join(f"{k}: {v}" for k, v in skipped.items()) + ")", name)
+
+        obstacles = [(o.T_desk_box(), o.extents) for o in desk.obstacles]
+        self.world.reset(obstacles)
+        self._allowed = desk.free_region(0.0).buffer(P.edge_tolerance_m)
+        shapely.prepare(self._allowed)
+        n_target = int(rng.integers(P.objects_per_image[0], P.objects_per_image[1] + 1))
+        live: list[_Candidate] = []
+        rejected: Counter = Counter()
+        rejections: list[dict] = []
+        unplaced: list[str] = []
+        open_slots = n_target
+        tries = 0
+        settle_stats = []
+        while True:
+            adding = tries < P.max_tries
+            if adding:
+                for _ in range(open_slots):
+                    cand, why = self._sample(fitting, desk, live, rng)
+                    if cand is None:
+                        unplaced.append(why)
+                        continue
+                    urdf = physics_urdf(cand.prep.model, cand.prep.pieces, cand.scale, cand.q,
+                                        P.physics.density)
+                    cand.body = self.world.add(urdf, cand.T_desk_model, cand.prep.entry.id)
+                    live.append(cand)
+                open_slots = 0
+            if not live:
+                break
+            tries += 1
+            res = self.world.settle()
+            settle_stats.append({"steps": res.steps, "ms": round(res.seconds * 1000, 2),
+                                 "settled": res.settled, "max_linear": res.max_linear,
+                                 "max_angular": res.max_angular})
+            bad = []
+            for cand in live:
+                why = self._verdict(cand, desk, res.unsettled)
+                if why:
+                    bad.append(cand)
+                    rejected[why] += 1
+                    rejections.append({"try": tries, "model": cand.prep.entry.id, "why": why})
+            for cand in bad:
+                self.world.remove(cand.body)
+                live.remove(cand)
+            open_slots = len(bad)
+            if not bad:
+                break
+        if not live:
+            if not tries:
+                raise PlacementError(
+                    f"no free spot for any instance (free area {free.area:.4f} m^2, no free disc over "
+                    f"{2 * free_r:.3f} m; " + "; ".join(dict.fromkeys(unplaced)) + ")", name)
+            raise PlacementError(f"no instance stayed after {tries} tries (rejected: {dict(rejected)}; "
+                                 f"unplaced: {'; '.join(dict.fromkeys(unplaced)) or 'none'})", name)
+
+        instances = []
+        for i, cand in enumerate(live, start=1):
+            T_model, T_links = self.world.poses(cand.body)
+            e = cand.prep.entry
+            instances.append(PlacedInstance(
+                instance_id=i, model_id=e.id, urdf_path=str(e.urdf), category=e.category,
+                scale=float(cand.scale), joint_state=dict(cand.q),
+                T_cam_model=desk.T_cam_desk @ T_model,
+                T_cam_link={k: desk.T_cam_desk @ v for k, v in T_links.items()}))
+        total = time.perf_counter() - t_start
+        stats = {
+            "requested": n_target, "placed": len(instances), "steps": self.world.steps,
+            "physics_ms": round(sum(s["ms"] for s in settle_stats), 2), "total_ms": round(total * 1000, 2),
+            "rejected": dict(rejected), "rejections": rejections, "unplaced": unplaced,
+            "skipped_models": skipped,
+            "settle": settle_stats,
+        }
+        if len(instances) < P.objects_per_image[0]:
+            log.info("%s: placed %d of %d instances (min %d)", name, len(instances), n_target,
+                     P.objects_per_image[0])
+        return Scene(sample_index=sample_index, seed=int(seed), background_id=name, instances=instances,
+                     tries=tries, stats=stats)
+
+    def _sample(self, models: list[PreparedModel], desk: Desk, live: list[_Candidate],
+                rng: np.random.Generator) -> tuple[_Candidate | None, str]:
+        """A new instance at a free spot, or None and why."""
+        P = self.params
+        region = desk.free_region(P.gap_m)
+        if live:
+            taken = unary_union([(c.settled_footprint or c.footprint).buffer(P.gap_m) for c in live])
+            region = region.difference(taken)
+        shapely.prepare(region)
+        why = "no free room left"
+        for _ in range(P.model_tries):
+            if region.is_empty or region.area <= 1e-6:
+                return None, why
+            prep = models[int(rng.integers(len(models)))]
+            lo, hi = prep.size_range
+            scale = float(rng.uniform(lo, hi)) / prep.diagonal
+            q = sample_joint_state(prep.model, P.joint_sampling, rng)
+            fp_model, zmin = prep.footprint(q, scale)
+            if fp_model.area >= region.area:
+                why = (f"{prep.entry.id}: no spot (footprint {fp_model.area:.4f} m^2 > free "
+                       f"{region.area:.4f} m^2)")
+                continue
+            spots = _sample_in(region, P.spot_tries, rng)
+            yaws = rng.uniform(0.0, 2.0 * np.pi, size=len(spots))
+            for (x, y), yaw in zip(spots, yaws, strict=True):
+                fp = affinity.rotate(fp_model, float(yaw), origin=(0.0, 0.0), use_radians=True)
+                c = fp.centroid
+                dx, dy = float(x - c.x), float(y - c.y)
+                fp = affinity.translate(fp, dx, dy)
+                if region.contains(fp):
+                    T = make_T(_Rz(float(yaw)), [dx, dy, P.drop_height_m - zmin])
+                    return _Candidate(prep, scale, q, T, fp), ""
+            why = f"{prep.entry.id}: no spot found in {len(spots)} tries"
+        return None, why
+
+    def _verdict(self, cand: _Candidate, desk: Desk, unsettled: list[int]) -> str:
+        """Why a settled candidate is rejected ('' if it is kept); updates its settled footprint."""
+        P = self.params
+        if cand.body.id in unsettled:
+            return "unsettled"
+        contacts = self.world.contacts(cand.body)
+        if any(d < -P.contact_tolerance_m for _, d in contacts):
+            return "intersecting"
+        if not any(o == self.world.ground and d <= P.touch_m for o, d in contacts):
+            return "not_on_desk"
+        _, T_links = self.world.poses(cand.body)
+        pts = np.concatenate([apply(T_links[n], p.points * cand.scale) for n, p in cand.prep.pieces.items()])
+        fp = _hull2d(pts[:, :2])
+        cand.settled_footprint = fp
+        if not self._allowed.contains(fp):
+            return "off_desk"
+        return ""
+
+
+def _inradius(region) -> float:
+    """Radius of the largest disc inside a polygon (approximate, via the pole of inaccessibility)."""
+    polys = list(region.geoms) if isinstance(region, MultiPolygon) else [region]
+    best = 0.0
+    for poly in polys:
+        if poly.is_empty:
+            continue
+        tol = max(1e-4, 0.002 * np.sqrt(poly.area))
+        pt = polylabel(poly, tolerance=tol)
+        best = max(best, float(poly.boundary.distance(pt)))
+    return best
+
+
+# ------------------------------------------------------------------------------- checking
+
+@dataclass
+class InstanceCheck:
+    """Measured on the visual meshes, desk frame, metres."""
+
+    instance_id: int
+    model_id: str
+    float_m: float                 # lowest point above the desk (or an obstacle top beneath it)
+    desk_penetration_m: float      # lowest point below the desk plane
+    obstacle_penetration_m: float  # deepest reach into an obstacle box
+    joints_in_limits: bool
+    joint_faults: list[str] = field(default_factory=list)
+
+
+@dataclass
+class SceneCheck:
+    instances: list[InstanceCheck]
+    pair_penetration_m: dict[tuple[int, int], float]   # (id a, id b) -> depth
+    pair_clearance_m: dict[tuple[int, int], float] = field(default_factory=dict)  # surface gap, 0 if crossing
+
+    @property
+    def min_clearance_m(self) -> float | None:
+        """Closest approach of two instances' visual surfaces (None with fewer than two)."""
+        return min(self.pair_clearance_m.values(), default=None)
+
+    @property
+    def max_float_m(self) -> float:
+        return max((i.float_m for i in self.instances), default=0.0)
+
+    @property
+    def max_penetration_m(self) -> float:
+        """Deepest interpenetration: instance pairs, desk, obstacles."""
+        vals = [*self.pair_penetration_m.values(), *(i.desk_penetration_m for i in self.instances),
+                *(i.obstacle_penetration_m for i in self.instances)]
+        return max(vals, default=0.0)
+
+    @property
+    def joints_ok(self) -> bool:
+        return all(i.joints_in_limits for i in self.instances)
+
+    def faults(self, max_float_m: float = 0.003, max_penetration_m: float = 0.002) -> list[str]:
+        """Human-readable violations of the given limits."""
+        out = []
+        for i in self.instances:
+            tag = f"instance {i.instance_id} ({i.model_id})"
+            if i.float_m > max_float_m:
+                out.append(f"{tag} floats {i.float_m * 1000:.2f} mm")
+            if i.desk_penetration_m > max_penetration_m:
+                out.append(f"{tag} is {i.desk_penetration_m * 1000:.2f} mm into the desk")
+            if i.obstacle_penetration_m > max_penetration_m:
+                out.append(f"{tag} is {i.obstacle_penetration_m * 1000:.2f} mm into an obstacle")
+            out += [f"{tag}: {f}" for f in i.joint_faults]
+        for (a, b), d in self.pair_penetration_m.items():
+            if d > max_penetration_m:
+                out.append(f"instances {a} and {b} interpenetrate by {d * 1000:.2f} mm")
+        return out
+
+
+_SOLIDS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()   # model -> {part: solid mesh}
+
+
+def _part_solid(model: ArticulatedModel, name: str) -> trimesh.Trimesh:
+    per_model = _SOLIDS.setdefault(model, {})
+    if name not in per_model:
+        per_model[name] = solid_mesh(merged_mesh(model.links[name].meshes))
+    return per_model[name]
+
+
+def instance_mesh(inst: PlacedInstance, model: ArticulatedModel, T_frame_cam: np.ndarray
+                  ) -> tuple[trimesh.Trimesh, trimesh.Trimesh]:
+    """The instance's visual geometry (all parts) in a frame, metres, from its recorded link
+    poses; and the same as a solid for inside tests (:func:`samert.collision.solid_mesh` per part)."""
+    meshes, solids = [], []
+    S = np.diag([inst.scale, inst.scale, inst.scale, 1.0])
+    for name in model.parts:
+        T = T_frame_cam @ inst.T_cam_link[name] @ S
+        for m in model.links[name].meshes:
+            meshes.append(trimesh.Trimesh(apply(T, m.vertices), m.faces, process=False))
+        solid = _part_solid(model, name)
+        solids.append(trimesh.Trimesh(apply(T, solid.vertices), solid.faces, process=False))
+    offs = np.cumsum([0] + [len(m.vertices) for m in solids[:-1]])
+    solid = trimesh.Trimesh(np.concatenate([m.vertices for m in solids]),
+                            np.concatenate([m.faces + o for m, o in zip(solids, offs, strict=True)]),
+                            process=False)
+    return merged_mesh(meshes), solid
+
+
+def check_scene(scene: Scene, desk: Desk, models: Mapping[str, ArticulatedModel] | Callable | None = None,
+                spacing: float = 0.002, reach: float = 0.02, contact_band: float = 0.002) -> SceneCheck:
+    """Measure a settled scene on the visual meshes, without the physics engine.
+
+    ``models`` maps a model id to its :class:`ArticulatedModel` (or is a callable taking the
+    instance; default: load ``urdf_path``). Per instance: the lowest visual point's height above
+    the desk plane, or above an obstacle's top where it lies over that obstacle (within
+    ``contact_band`` of the top or higher); how far it reaches below the plane and into each
+    obstacle box; joint states within limits. Per pair of instances: the interpenetration depth of
+    their visual meshes (:func:`samert.collision.penetration_depth`, surface points ``spacing``
+    apart, examined within ``reach`` of the other surface) and their clearance (python-fcl).
+    """
+    T_desk_cam = invert(desk.T_cam_desk)
+
+    def model_of(inst: PlacedInstance) -> ArticulatedModel:
+        if callable(models):
+            return models(inst)
+        if models is not None and inst.model_id in models:
+            return models[inst.model_id]
+        return ArticulatedModel.from_urdf(inst.urdf_path)
+
+    meshes, probes, points, checks = {}, {}, {}, []
+    boxes = [(o.T_desk_box(), o.extents, o.footprint(), o.height) for o in desk.obstacles]
+    for inst in scene.instances:
+        model = model_of(inst)
+        mesh, solid = instance_mesh(inst, model, T_desk_cam)
+        meshes[inst.instance_id] = mesh
+        probes[inst.instance_id] = MeshProbe(mesh, solid)
+        points[inst.instance_id] = surface_points(mesh, spacing)
+        v = np.asarray(mesh.vertices)
+        h = v[:, 2]
+        gap = h.copy()
+        for _, _, foot, top in boxes:
+            over = shapely.contains_xy(foot, v[:, 0], v[:, 1]) & (h >= top - contact_band)
+            gap[over] = np.minimum(gap[over], h[over] - top)
+        obst = 0.0
+        for T, ext, _, _ in boxes:
+            obst = max(obst, box_penetration(probes[inst.instance_id], points[inst.instance_id], T, ext,
+                                             spacing, reach))
+        faults = []
+        for jn, val in inst.joint_state.items():
+            j = model.joints.get(jn)
+            if j is None or not j.actuated:
+                faults.append(f"joint {jn!r} is not an actuated joint of the model")
+            elif j.type != "continuous" and not (j.lower <= val <= j.upper):
+                faults.append(f"joint {jn!r} state {val:.6g} outside [{j.lower:.6g}, {j.upper:.6g}]")
+        checks.append(InstanceCheck(inst.instance_id, inst.model_id, max(0.0, float(gap.min())),
+                                    max(0.0, -float(h.min())), obst, not faults, faults))
+    pairs, gaps = {}, {}
+    ids = [i.instance_id for i in scene.instances]
+    for k, a in enumerate(ids):
+        for b in ids[k + 1:]:
+            pairs[(a, b)] = penetration_depth(meshes[a], meshes[b], spacing, reach,
+                                              probes=(probes[a], probes[b]), points=(points[a], points[b]))
+            gaps[(a, b)] = probes[a].clearance(probes[b])
+    return SceneCheck(checks, pairs, gaps)
+
