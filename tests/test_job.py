@@ -120,3 +120,12 @@ def test_ray_executor_gives_the_same_bytes(reference, tmp_path):
     out4 = tmp_path / "ray"
     generate(cfg, out4, workers=2, progress=False, executor="ray")
     assert _shard_bytes(out4) == _shard_bytes(out)
+
+
+def test_zero_usable_backgrounds_is_refused_before_writing(real_data, tmp_path):
+    path = _config(tmp_path, real_data, backgrounds={
+        "library": str(real_data / "backgrounds" / "formats"), "layout": "nyu", "pattern": "NYU_*", "ids": []})
+    out = tmp_path / "nothing"
+    with pytest.raises(InputError, match="no usable backgrounds"):
+        generate(load_config(path), out, workers=1, progress=False)
+    assert not out.exists()
