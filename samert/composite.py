@@ -113,30 +113,40 @@ def shadow_mask(points_cam: np.ndarray, shadow_depth: np.ndarray, T_view_cam: np
 
 def sensor_depth(depth: np.ndarray, visible: np.ndarray, fx: float, rng: np.random.Generator,
                  p: SensorParams) -> np.ndarray:
-    """Depth with the sensor model applied to the ``visible`` rendered pixels (others untouched)."""
+    """Depth with the sensor model applied to the ``visible`` rendered pixels (others untouched).
+
+    Works on the box around the visible pixels (plus a 2-pixel border for the silhouette test);
+    the random draws are made over that box, so the result depends on the scene alone.
+    """
     out = depth.astype(np.float32).copy()
     if not p.enabled or not visible.any():
         return out
-    z = out[visible].astype(np.float64)
+    ys, xs = np.nonzero(visible)
+    H, W = depth.shape
+    y0, y1, x0, x1 = max(ys.min() - 2, 0), min(ys.max() + 3, H), max(xs.min() - 2, 0), min(xs.max() + 3, W)
+    d_box = depth[y0:y1, x0:x1].astype(np.float64)
+    vis = visible[y0:y1, x0:x1]
+    z = d_box[vis]
     z = z + rng.normal(0.0, 1.0, z.shape) * (p.sigma_m + p.sigma_per_m2 * z * z)
     step = z * z / (fx * p.baseline_m) * p.subpixel  # disparity quantisation
-    z = np.rint(z / step) * step
-    out[visible] = z.astype(np.float32)
-    drop = np.zeros(depth.shape, bool)
+    box = out[y0:y1, x0:x1]
+    box[vis] = (np.rint(z / step) * step).astype(np.float32)
     # Silhouettes: a jump to a neighbour larger than edge_jump_m.
-    d = np.nan_to_num(depth, nan=0.0)
-    jump = np.zeros(depth.shape, bool)
-    jump[:, 1:] |= np.abs(np.diff(d, axis=1)) > p.edge_jump_m
-    jump[:, :-1] |= np.abs(np.diff(d, axis=1)) > p.edge_jump_m
-    jump[1:, :] |= np.abs(np.diff(d, axis=0)) > p.edge_jump_m
-    jump[:-1, :] |= np.abs(np.diff(d, axis=0)) > p.edge_jump_m
-    drop |= jump & (rng.random(depth.shape) < p.edge_drop)
-    # Grazing angles from the depth gradient: cos(angle) = |n . ray|.
-    gz_y, gz_x = np.gradient(np.where(visible, depth, np.nan).astype(np.float64))
+    d = np.nan_to_num(d_box, nan=0.0)
+    jx = np.abs(np.diff(d, axis=1)) > p.edge_jump_m
+    jy = np.abs(np.diff(d, axis=0)) > p.edge_jump_m
+    jump = np.zeros(d.shape, bool)
+    jump[:, 1:] |= jx
+    jump[:, :-1] |= jx
+    jump[1:, :] |= jy
+    jump[:-1, :] |= jy
+    drop = jump & (rng.random(d.shape) < p.edge_drop)
+    # Grazing angles from the depth gradient: the surface slope against the viewing ray.
+    gz_y, gz_x = np.gradient(np.where(vis, d_box, np.nan))
     with np.errstate(invalid="ignore", divide="ignore"):
-        slope = np.hypot(gz_x, gz_y) * fx / np.maximum(depth, 1e-6)
+        slope = np.hypot(gz_x, gz_y) * fx / np.maximum(d_box, 1e-6)
         grazing = np.degrees(np.arctan(slope)) > p.grazing_deg
     drop |= np.nan_to_num(grazing, nan=False).astype(bool)
-    drop |= rng.random(depth.shape) < p.dropout
-    out[visible & drop] = np.nan
+    drop |= rng.random(d.shape) < p.dropout
+    box[vis & drop] = np.nan
     return out
