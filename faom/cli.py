@@ -1,0 +1,625 @@
+"""The ``faom`` command: one raw scan -> a verified articulated URDF, one subcommand per step.
+
+    faom init SCAN --category C --out MODEL      a project: annotation file + canonical frame
+    faom frame MODEL [--flip-x|--rotate-z D|--up A]   edit the canonical frame
+    faom views MODEL                             render named views to draw polygons in
+    faom segment MODEL --part P (--plane|--box|--polygon|--components|--labels) ...
+    faom joint MODEL --type T --parent P --child C [--origin --axis --limits | --propose]
+    faom animate MODEL                           GIF (or MP4) + contact sheet per joint
+    faom check MODEL                             sweep measures; exit 1 on failures
+    faom refine MODEL [--joint J]                fit axis lines / tighten limits
+    faom import-urdf URDF --out MODEL            an existing URDF as a project
+    faom export MODEL --out PKG                  the URDF package
+    faom templates [CATEGORY]                    the category templates
+
+Exit status: 0 success, 1 ``check`` found failures, 2 bad input (one line on stderr).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import shutil
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from reart_data.errors import InputError, ReartError
+
+log = logging.getLogger("faom")
+
+#: Part tints of `faom views` (part 1, 2, ...): blue, orange, green, red, purple, brown.
+PART_TINTS = np.array([[31, 119, 180], [255, 127, 14], [44, 160, 44], [214, 39, 40], [148, 103, 189],
+                       [140, 86, 75]], dtype=float)
+
+
+def _floats(n: int, name: str):
+    def parse(s: str):
+        try:
+            vals = [float(x) for x in s.replace(",", " ").split()]
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{name}: {s!r} is not {n} numbers") from None
+        if len(vals) != n or not np.isfinite(vals).all():
+            raise argparse.ArgumentTypeError(f"{name}: expected {n} finite numbers, got {s!r}")
+        return vals
+    return parse
+
+
+def _load(model_dir: str):
+    from .project import Project
+
+    return Project.load(model_dir)
+
+
+# ----------------------------------------------------------------------------------------- init
+
+
+def cmd_init(args) -> int:
+    from .frame import propose_frame
+    from .meshio import load_scan
+    from .project import ANNOTATION, commit_dir, dump_yaml, new_project_dir, validate
+    from .templates import get_template
+    from .urdf_io import write_obj
+
+    template = get_template(args.category)
+    mesh, info = load_scan(args.scan, args.units, template, allow_nonmanifold=args.allow_nonmanifold)
+    if args.frame == "scan":  # keep the scan's axes (already z up, x front), centre on its box
+        from reart_data.transforms import make_T
+
+        T = make_T(None, mesh.bounds.mean(axis=0))
+    else:
+        T = propose_frame(mesh, template)
+    tmp, out = new_project_dir(Path(args.out), overwrite=args.force)
+    try:
+        write_obj(mesh, tmp / "scan", "scan")
+        parts = [{"name": template.root_link, "semantic": template.root.semantic}]
+        k = 1 if template.root_link == "base_link" else 2
+        for slot in template.slots[1:]:
+            need = slot.counts[0] if slot.counts else 0
+            for _ in range(need):
+                parts.append({"name": f"link{k}", "semantic": slot.semantic})
+                k += 1
+        data = {
+            "faom": 1, "name": args.name or Path(args.scan).parent.name, "category": template.category,
+            "units": "normalised" if info.units == "normalised" else "m",
+            "source": {"scan": "scan/scan.obj"},
+            "frame": {"origin": T[:3, 3].tolist(), "x_axis": T[:3, 0].tolist(), "z_axis": T[:3, 2].tolist()},
+            "parts": parts,
+            "segmentation": {"default": parts[0]["name"], "steps": []},
+            "joints": [],
+            "notes": f"scan {Path(args.scan).resolve()} ({info.faces} faces, {info.units}"
+                     + (f", scaled by {info.scale:g}" if info.scale != 1 else "") + ")",
+        }
+        data = validate(data, tmp / ANNOTATION, tmp)
+        (tmp / ANNOTATION).write_text(dump_yaml(data))
+        commit_dir(tmp, out)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    ext = np.ptp(mesh.vertices @ T[:3, :3], axis=0)
+    print(f"{out}: {template.category} project from {args.scan} ({info.faces} faces, "
+          f"{'textured' if info.textured else 'untextured'}); canonical box {ext[0]:.4g} x {ext[1]:.4g} x "
+          f"{ext[2]:.4g} (x front, y left, z up); parts: {', '.join(p['name'] + '=' + p['semantic'] for p in parts)}")
+    print(template.describe())
+    return 0
+
+
+def cmd_frame(args) -> int:
+    from .frame import change_of_frame, edit_frame, propose_frame
+    from .meshio import load_scan  # noqa: F401  (keeps the import graph obvious)
+
+    p = _load(args.model)
+    if not p.is_scan:
+        raise InputError("only scan projects have a proposed frame; import-urdf projects keep the URDF's", p.path)
+    raw = p.scan_mesh()
+    from reart_data.transforms import apply
+
+    pts_scan = apply(p.T_scan_canon, raw.vertices)
+    old = p.T_scan_canon
+    if args.propose:
+        from reart_data.urdf import load_mesh_file
+
+        ms = load_mesh_file(p.dir / p.data["source"]["scan"], p.dir / "scan")
+        new = propose_frame(ms[0], p.template)
+    else:
+        new = edit_frame(old, pts_scan, flip_x=args.flip_x, rotate_z_deg=args.rotate_z, up=args.up)
+    T_new_old = change_of_frame(old, new)
+    _transform_annotation(p.data, T_new_old)
+    p.data["frame"] = {"origin": new[:3, 3].tolist(), "x_axis": new[:3, 0].tolist(), "z_axis": new[:3, 2].tolist()}
+    p.save()
+    print(f"{p.path}: frame updated (x {np.round(new[:3, 0], 4).tolist()}, z {np.round(new[:3, 2], 4).tolist()}); "
+          f"{len(p.data['segmentation']['steps'])} segmentation step(s) and {len(p.data['joints'])} joint(s) "
+          "moved with it")
+    return 0
+
+
+def _transform_annotation(data: dict, T: np.ndarray) -> None:
+    """Map every canonical-frame quantity of the annotation through ``T`` (new <- old)."""
+    from reart_data.transforms import apply, apply_rotation, invert, make_T, matrix_to_rpy, rpy_to_matrix
+
+    R = T[:3, :3]
+    for st in data.get("segmentation", {}).get("steps", []):
+        if st["op"] == "plane":
+            st["origin"] = apply(T, st["origin"]).tolist()
+            st["normal"] = apply_rotation(T, st["normal"]).tolist()
+        elif st["op"] == "box":
+            st["center"] = apply(T, st["center"]).tolist()
+            st["rpy"] = matrix_to_rpy(R @ rpy_to_matrix(st.get("rpy", [0, 0, 0]))).tolist()
+        elif st["op"] == "components":
+            st["seeds"] = apply(T, np.reshape(st["seeds"], (-1, 3))).tolist()
+        elif st["op"] == "polygon" and "camera" in st:
+            st["camera"]["T_cam_canon"] = (np.asarray(st["camera"]["T_cam_canon"]) @ invert(T)).tolist()
+    for j in data["joints"]:
+        j["origin"] = apply(T, j["origin"]).tolist()
+        j["axis"] = apply_rotation(T, j["axis"]).tolist()
+    _ = make_T
+
+
+def cmd_views(args) -> int:
+    from reart_data.io import atomic_write_bytes, atomic_write_text
+    from reart_data.render import Light, Renderer, RenderItem, RenderMesh
+
+    from .animate import encode_png
+    from .segment import VIEW_DIRECTIONS, view_camera
+
+    p = _load(args.model)
+    meshes = p.part_meshes() if not p.is_scan or p.data["segmentation"]["steps"] else {"scan": p.scan_mesh()}
+    pts = np.concatenate([m.vertices for m in meshes.values()])
+    bounds = np.stack([pts.min(0), pts.max(0)])
+    cams = {}
+    rms = {n: RenderMesh.from_trimesh(m, name=n) for n, m in meshes.items()}
+    first = view_camera("front", bounds, args.size)
+    with Renderer(first.intrinsics) as r:
+        for name in args.view or list(VIEW_DIRECTIONS):
+            cam = view_camera(name, bounds, args.size)
+            r.set_intrinsics(cam.intrinsics)
+            items = [RenderItem(rms[n], cam.T_cam_canon, 1, i + 1) for i, n in enumerate(meshes)]
+            out = r.render(items, lights=(Light((0.3, 0.6, 1.0), (1, 1, 1), 0.8),), ambient=(0.4, 0.4, 0.4))
+            rgb = out.rgb.copy()
+            if len(meshes) > 1 and not args.plain:  # tint each part so the segmentation shows
+                tint = PART_TINTS[(out.part_id.astype(int) - 1) % len(PART_TINTS)]
+                rgb = np.where(out.mask[..., None], (0.55 * rgb + 0.45 * tint).astype(np.uint8), rgb)
+            rgb[~out.mask] = 255
+            atomic_write_bytes(p.dir / "views" / f"{name}.png", encode_png(rgb))
+            cams[name] = cam.to_dict()
+    atomic_write_text(p.dir / "views" / "views.json", json.dumps(cams, indent=1))
+    print(f"{p.dir / 'views'}: {', '.join(cams)} ({args.size}x{args.size}; cameras in views.json). Draw a polygon "
+          "in one and pass its pixel corners to `faom segment --polygon VIEW u,v u,v ...`")
+    return 0
+
+
+# ----------------------------------------------------------------------------------------- segment
+
+
+def cmd_segment(args) -> int:
+    from .segment import describe_step, view_camera
+
+    p = _load(args.model)
+    if not p.is_scan:
+        raise InputError("this project has part meshes (imported); there is nothing to segment", p.path)
+    seg = p.data["segmentation"]
+    if args.list:
+        for i, st in enumerate(seg["steps"]):
+            print(f"{i + 1}: {describe_step(st)}")
+        return 0
+    if args.clear:
+        seg["steps"] = []
+    elif args.undo:
+        if not seg["steps"]:
+            raise InputError("there is no segmentation step to undo", p.path)
+        seg["steps"].pop()
+    ops = [x for x in (args.plane, args.box, args.polygon, args.components, args.labels) if x]
+    if len(ops) > 1:
+        raise InputError("give one of --plane, --box, --polygon, --components, --labels per call")
+    if ops:
+        if args.labels is None and not args.part:
+            raise InputError("--part is needed (the part the selected faces go to)")
+        if args.part and args.part not in p.part_names:
+            if not args.semantic:
+                raise InputError(f"unknown part {args.part!r} (parts: {', '.join(p.part_names)}); pass --semantic to "
+                                 "add it")
+            p.template.slot(args.semantic)
+            p.data["parts"].append({"name": args.part, "semantic": args.semantic})
+        if args.plane:
+            st = {"op": "plane", "part": args.part, "origin": args.plane[:3], "normal": args.plane[3:]}
+        elif args.box:
+            st = {"op": "box", "part": args.part, "center": args.box[:3], "size": args.box[3:]}
+            if args.rpy:
+                st["rpy"] = args.rpy
+        elif args.polygon:
+            view, *pts = args.polygon
+            try:
+                uv = [[float(c) for c in s.split(",")] for s in pts]
+            except ValueError:
+                raise InputError(f"--polygon points must be u,v pixel pairs, got {pts}") from None
+            cam = view_camera(view, p.scan_bounds(), args.view_size)
+            st = {"op": "polygon", "part": args.part, "view": view, "points": uv, "camera": cam.to_dict()}
+        elif args.components:
+            try:
+                seeds = [[float(c) for c in s.split(",")] for s in args.components]
+            except ValueError:
+                raise InputError(f"--components seeds must be x,y,z points, got {args.components}") from None
+            st = {"op": "components", "part": args.part, "seeds": seeds}
+            if args.within:
+                st["within"] = args.within
+        else:
+            src = Path(args.labels)
+            if not src.is_file():
+                raise InputError("label file does not exist", src)
+            dst = p.dir / "labels" / src.name
+            dst.parent.mkdir(exist_ok=True)
+            if src.resolve() != dst.resolve():
+                shutil.copyfile(src, dst)
+            st = {"op": "labels", "file": f"labels/{src.name}"}
+        seg["steps"].append(st)
+    # validate and run before writing anything
+    from .project import validate
+
+    p.data = validate(p.data, p.path, p.dir)
+    result = p.segmentation()
+    p.save()
+    areas = result.areas()
+    total = sum(areas.values())
+    scan_area = p.scan_mesh().area
+    counts = np.bincount(result.mesh.labels, minlength=len(result.parts))
+    print(f"{'part':<14}{'semantic':<12}{'faces':>8}{'area':>12}{'share':>8}")
+    for i, n in enumerate(result.parts):
+        print(f"{n:<14}{p.semantics[n]:<12}{counts[i]:>8}{areas[n]:>12.5g}{areas[n] / total * 100:>7.1f}%")
+    print(f"{len(seg['steps'])} step(s); {len(result.mesh.faces)} faces after the cuts ({len(p.scan_mesh().faces)} in "
+          f"the scan); part areas add up to {total:.6g} = scan area {scan_area:.6g} "
+          f"(difference {abs(total - scan_area) / scan_area:.1e})")
+    return 0
+
+
+# ----------------------------------------------------------------------------------------- joint
+
+
+def cmd_joint(args) -> int:
+    from .project import JointSpec
+
+    p = _load(args.model)
+    if args.remove:
+        before = len(p.data["joints"])
+        p.data["joints"] = [j for j in p.data["joints"] if j["name"] != args.remove]
+        if len(p.data["joints"]) == before:
+            p.joint(args.remove)
+        p.save()
+        print(f"removed joint {args.remove}")
+        return 0
+    if not (args.type and args.parent and args.child):
+        raise InputError("--type, --parent and --child are needed (or --remove NAME)")
+    for role in ("parent", "child"):
+        v = getattr(args, role)
+        if v not in p.part_names:
+            raise InputError(f"unknown {role} part {v!r} (parts: {', '.join(p.part_names)})", p.path)
+    name = args.name or f"joint_{args.child}"
+    if args.propose:
+        spec, notes = propose_joint(p, name, args.type, args.parent, args.child, args.limits)
+        for n in notes:
+            print("  " + n)
+    else:
+        if args.type != "fixed" and (args.origin is None or args.axis is None):
+            raise InputError("give --origin and --axis, or --propose to take them from the geometry")
+        origin = args.origin or [0.0, 0.0, 0.0]
+        axis = args.axis or [1.0, 0.0, 0.0]
+        na = float(np.linalg.norm(axis))
+        if na > 0 and args.normalize:
+            axis = list(np.asarray(axis) / na)
+        lim = args.limits
+        if args.type in ("revolute", "prismatic") and lim is None:
+            raise InputError(f"a {args.type} joint needs --limits LOWER UPPER")
+        spec = JointSpec(name, args.type, args.parent, args.child, origin, axis,
+                         None if lim is None else lim[0], None if lim is None else lim[1])
+    p.set_joint(spec)
+    p.save()
+    print(f"joint {spec.name}: {spec.type} {spec.parent} -> {spec.child}, origin {np.round(spec.origin, 5).tolist()}, "
+          f"axis {np.round(spec.axis, 4).tolist()}, limits {spec.range()}")
+    return 0
+
+
+def propose_joint(p, name: str, jtype: str, parent: str, child: str, limits=None):
+    """A joint from the geometry: the hinge line of the contact region (the candidate lines of the
+    contact's straight runs, both senses, each refined, scored by their sweep), or the slide axis
+    along the child's contact faces, signed to move the child out."""
+    from .joints import contact_points, propose_slide, ransac_lines
+    from .project import JointSpec, build_model
+    from .refine import RefineOptions, refine_revolute
+    from .sweep import Sweeper
+
+    meshes = p.part_meshes()
+    js = [j for j in p.joints if j.name != name and j.child != child]
+    tmp = JointSpec(name, "revolute" if jtype in ("revolute", "continuous") else jtype, parent, child,
+                    meshes[child].bounds.mean(0), [1.0, 0.0, 0.0], 0.0, 1.0)
+    names = p.part_names
+    model = build_model(names, js + [tmp], meshes, p.name, p.path)
+    sw = Sweeper(model, name, n_points=6000, meshes=meshes)
+    diag = sw.diag
+    notes = []
+    if jtype in ("revolute", "continuous"):
+        lo, hi = limits if limits else (0.0, np.pi / 2)
+        cp = contact_points(sw.points, sw.d0_parent, diag, 0.0025)
+        lines = ransac_lines(cp, tol=0.01 * diag, n_lines=6)
+        if not lines:
+            raise InputError(f"{child!r} does not touch {parent!r}: no hinge line to propose; give --origin/--axis")
+        best = None
+        for c, u, n in lines:
+            for s in (1.0, -1.0):
+                fit = refine_revolute(sw, c, s * u, lo, hi, RefineOptions(coarse=0.02, coarse_step=0.005,
+                                                                          polish=False))
+                r = sw.run(fit.origin, fit.axis, lo, hi, "revolute", n_steps=16)
+                free = r.collide_upper if r.collide_upper is not None else hi
+                gap = float(max(r.gap[r.states <= free].max(initial=0.0),
+                                r.gap_ends[r.states <= free].max(initial=0.0)))
+                attached = gap <= 0.01 * diag
+                # the true hinge opens farthest without collision while the child stays attached
+                score = (attached, free, -fit.cost)
+                notes.append(f"candidate hinge along {np.round(s * u, 3).tolist()} ({n} contact samples): opens "
+                             f"{free:.2f} rad before a collision, gap {gap / diag * 100:.2f}% diag")
+                if best is None or score > best[0]:
+                    best = (score, fit)
+        fit = best[1]
+        spec = JointSpec(name, jtype, parent, child, fit.origin, fit.axis,
+                         None if jtype == "continuous" else lo, None if jtype == "continuous" else hi)
+    elif jtype == "prismatic":
+        a, info = propose_slide(meshes[child], meshes[parent], sw.points, sw.d0_parent, diag)
+        ext = float(np.ptp(meshes[child].vertices @ a))
+        lo, hi = limits if limits else (0.0, 0.8 * ext)
+        spec = JointSpec(name, jtype, parent, child, meshes[child].bounds.mean(0), a, lo, hi)
+        notes.append(f"slide axis {np.round(a, 3).tolist()} ({info})")
+    else:
+        spec = JointSpec(name, jtype, parent, child, meshes[child].bounds.mean(0), [1.0, 0.0, 0.0])
+    return spec, notes
+
+
+# ----------------------------------------------------------------------------------------- loop
+
+
+def cmd_animate(args) -> int:
+    from .animate import animate
+
+    p = _load(args.model)
+    meshes = p.part_meshes()
+    model = p.articulated(meshes)
+    out = Path(args.out) if args.out else p.dir / "renders"
+    written = animate(model, meshes, out, joints=args.joint, n_frames=args.frames, size=args.size, fmt=args.format,
+                      units=p.units)
+    for j, files in written.items():
+        print(f"{j}: {files['video']}  {files['sheet']}")
+    if not written:
+        print("no movable joints to animate")
+    return 0
+
+
+def cmd_check(args) -> int:
+    from .check import check_project
+    from .sweep import GAP_TOL, PEN_TOL
+
+    p = _load(args.model)
+    rep = check_project(p, joints=args.joint, pen_tol=args.pen_tol or PEN_TOL, gap_tol=args.gap_tol or GAP_TOL,
+                        volume=not args.no_volume)
+    print(rep.table())
+    if args.json:
+        from reart_data.io import atomic_write_text
+
+        atomic_write_text(args.json, json.dumps(rep.to_dict(), indent=1, default=float))
+    return 0 if rep.ok else 1
+
+
+def cmd_refine(args) -> int:
+    from .refine import RefineOptions, refine_project
+
+    p = _load(args.model)
+    opt = RefineOptions(tighten=not args.no_tighten, sink_weight=args.sink_weight)
+    res = refine_project(p, joints=args.joint, opt=opt, save=not args.dry_run)
+    u = "m" if p.units == "m" else "u"
+    print(f"{'joint':<16}{'type':<11}{'pen before':>12}{'after':>10}{'gap before':>12}{'after':>10}"
+          f"{'moved':>10}{'turned':>9}  limits")
+    for r in res:
+        print(f"{r.joint:<16}{r.type:<11}{r.pen_before:>11.3g}{u}{r.pen_after:>9.3g}{u}{r.gap_before:>11.3g}{u}"
+              f"{r.gap_after:>9.3g}{u}{r.moved:>9.3g}{u}{r.turned_deg:>8.2f}d  [{r.before.lower:.3g}, "
+              f"{r.before.upper:.3g}] -> [{r.after.lower:.3g}, {r.after.upper:.3g}]")
+        for n in r.after.notes:
+            print(f"    {n}")
+    print("(dry run: annotation not written)" if args.dry_run else f"{p.path} updated")
+    return 0
+
+
+def cmd_import(args) -> int:
+    from .urdf_io import import_urdf
+
+    p = import_urdf(args.urdf, args.out, category=args.category, force=args.force)
+    print(f"{p.dir}: {p.template.category} project, {len(p.part_names)} parts, "
+          f"{len([j for j in p.joints if j.movable])} movable joints ({p.units} units)")
+    return 0
+
+
+def cmd_export(args) -> int:
+    from .urdf_io import export_package
+
+    p = _load(args.model)
+    rep = export_package(p, args.out, force=args.force, density=args.density,
+                         check_template=not args.no_template_check, collision_quality=args.collision_quality)
+    print(f"{rep.path}: model.urdf + meta.json; links {', '.join(f'{k}->{v}' for k, v in rep.links.items())}")
+    for ln, n in rep.collision_pieces.items():
+        print(f"  {ln}: {n} convex piece(s), mass {rep.masses[ln]:.4g} kg")
+    print(f"  reloaded with reart_data, yourdfpy and pybullet: kinematics agree to {rep.roundtrip_error:.1e}")
+    return 0
+
+
+def cmd_templates(args) -> int:
+    from .templates import TEMPLATES, get_template
+
+    ts = [get_template(args.category)] if args.category else list(TEMPLATES.values())
+    print("\n\n".join(t.describe() for t in ts))
+    return 0
+
+
+# ----------------------------------------------------------------------------------------- parser
+
+
+def build_parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(prog="faom", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("-v", "--verbose", action="store_true", help="log progress (INFO)")
+    sub = ap.add_subparsers(dest="cmd", required=True, metavar="COMMAND")
+
+    s = sub.add_parser("init", help="start a project from a scan",
+                       description="Read and check a raw scan, propose its canonical frame (z up from the face it "
+                                   "rests on, x front from its footprint: see `faom templates`), write MODEL_DIR "
+                                   "with the annotation file faom.yaml.")
+    s.add_argument("scan", help="the scan (OBJ+MTL+texture, PLY, STL, GLB)")
+    s.add_argument("--category", required=True, help="template category (box, stapler, cutter, drawer, scissors, ...)")
+    s.add_argument("--out", required=True, help="project folder to create")
+    s.add_argument("--units", default="auto", choices=["auto", "m", "mm", "cm", "normalised"],
+                   help="unit of the scan (auto: metres, refused when the size says mm / cm)")
+    s.add_argument("--name", help="model name (default: the scan's folder name)")
+    s.add_argument("--frame", default="propose", choices=["propose", "scan"],
+                   help="propose the canonical frame from the scan, or keep the scan's own axes (when it is "
+                        "already z up, x front) and only centre it")
+    s.add_argument("--allow-nonmanifold", action="store_true", help="accept edges shared by more than two faces")
+    s.add_argument("--force", action="store_true", help="replace an existing project folder")
+    s.set_defaults(func=cmd_init)
+
+    s = sub.add_parser("frame", help="edit the canonical frame",
+                       description="Flip, rotate or re-propose the canonical frame; segmentation steps and joints "
+                                   "move with it.")
+    s.add_argument("model")
+    s.add_argument("--flip-x", action="store_true", help="turn the frame 180 deg about z (front <-> back)")
+    s.add_argument("--rotate-z", type=float, default=0.0, metavar="DEG", help="turn the frame about z")
+    s.add_argument("--up", choices=["+x", "-x", "+y", "-y", "+z", "-z"],
+                   help="make this axis of the current frame the new z (up)")
+    s.add_argument("--propose", action="store_true", help="propose the frame from the scan again")
+    s.set_defaults(func=cmd_frame)
+
+    s = sub.add_parser("views", help="render named views (to draw polygons in)",
+                       description="Render the scan (or its parts) from named directions into MODEL/views/*.png "
+                                   "with the cameras in views.json; polygon segmentation steps use these pixel "
+                                   "coordinates.")
+    s.add_argument("model")
+    s.add_argument("--view", action="append", help="a view name (default: all)")
+    s.add_argument("--size", type=int, default=640, help="image size in pixels (square)")
+    s.add_argument("--plain", action="store_true", help="do not tint the parts")
+    s.set_defaults(func=cmd_views)
+
+    s = sub.add_parser("segment", help="add a segmentation step and run the segmentation",
+                       description="Give faces to a part with an exact cut (triangles split on the cut, UVs kept): "
+                                   "a plane (faces on its + side), a box, a polygon drawn in a named view, the "
+                                   "connected components at seed points, or a per-face label file. Steps apply in "
+                                   "order, later ones override. Prints faces and areas per part.")
+    s.add_argument("model")
+    s.add_argument("--part", help="the part the selected faces go to")
+    s.add_argument("--semantic", help="semantic name when --part is a new part (from the template)")
+    s.add_argument("--plane", type=_floats(6, "--plane"), metavar="'OX OY OZ NX NY NZ'",
+                   help="point and normal (canonical frame)")
+    s.add_argument("--box", type=_floats(6, "--box"), metavar="'CX CY CZ SX SY SZ'", help="centre and size")
+    s.add_argument("--rpy", type=_floats(3, "--rpy"), metavar="'R P Y'", help="box orientation (radians)")
+    s.add_argument("--polygon", nargs="+", metavar="VIEW U,V", help="a view name then >= 3 pixel corners u,v")
+    s.add_argument("--view-size", type=int, default=640, help="size of the view the polygon was drawn in")
+    s.add_argument("--components", nargs="+", metavar="X,Y,Z", help="seed points: their connected components")
+    s.add_argument("--within", help="components: only among the faces of this part")
+    s.add_argument("--labels", help="per-face label file (one part name / index / '-' per scan face, or .npy)")
+    s.add_argument("--list", action="store_true", help="list the steps")
+    s.add_argument("--undo", action="store_true", help="remove the last step")
+    s.add_argument("--clear", action="store_true", help="remove every step")
+    s.set_defaults(func=cmd_segment)
+
+    s = sub.add_parser("joint", help="add or replace a joint",
+                       description="A joint between two parts: revolute, prismatic, continuous or fixed; origin (a "
+                                   "point on the axis) and axis in the canonical frame; limits in rad / m. --propose "
+                                   "takes the hinge line from the contact boundary of the two parts or the slide "
+                                   "axis from the child's contact faces.")
+    s.add_argument("model")
+    s.add_argument("--name", help="joint name (default joint_<child>)")
+    s.add_argument("--type", choices=["revolute", "prismatic", "continuous", "fixed"])
+    s.add_argument("--parent")
+    s.add_argument("--child")
+    s.add_argument("--origin", type=_floats(3, "--origin"), metavar="'X Y Z'")
+    s.add_argument("--axis", type=_floats(3, "--axis"), metavar="'X Y Z'")
+    s.add_argument("--normalize", action="store_true", help="scale --axis to unit length")
+    s.add_argument("--limits", type=_floats(2, "--limits"), metavar="'LOWER UPPER'")
+    s.add_argument("--propose", action="store_true", help="origin and axis from the geometry")
+    s.add_argument("--remove", metavar="NAME", help="remove a joint")
+    s.set_defaults(func=cmd_joint)
+
+    s = sub.add_parser("animate", help="render each joint's sweep (GIF/MP4 + contact sheet)",
+                       description="Headless renders of each movable joint sweeping rest -> upper -> lower -> rest "
+                                   "into MODEL/renders/<joint>.gif and <joint>_sheet.png.")
+    s.add_argument("model")
+    s.add_argument("--joint", action="append", help="only this joint (repeatable)")
+    s.add_argument("--frames", type=int, default=24)
+    s.add_argument("--size", type=int, default=320, help="frame size in pixels")
+    s.add_argument("--format", default="gif", choices=["gif", "mp4"])
+    s.add_argument("--out", help="output folder (default MODEL/renders)")
+    s.set_defaults(func=cmd_animate)
+
+    s = sub.add_parser("check", help="measure each joint's sweep; exit 1 on failures",
+                       description="Along each joint's sweep: penetration depth (ray-cast crossings) and volume "
+                                   "(voxels), the child's gap to its parent, the state where parts start to "
+                                   "collide; plus anything that would make the URDF invalid. Tolerances are "
+                                   "fractions of the object's diagonal.")
+    s.add_argument("model")
+    s.add_argument("--joint", action="append")
+    s.add_argument("--pen-tol", type=float, help="penetration tolerance (fraction of the diagonal, default 0.005)")
+    s.add_argument("--gap-tol", type=float, help="gap tolerance (fraction of the diagonal, default 0.01)")
+    s.add_argument("--no-volume", action="store_true", help="skip the voxel volume (faster)")
+    s.add_argument("--json", help="also write the report as JSON")
+    s.set_defaults(func=cmd_check)
+
+    s = sub.add_parser("refine", help="fit joint axes to the geometry and tighten limits",
+                       description="Move each (or the named) joint's origin and axis to keep the child attached "
+                                   "along its sweep without penetration (see faom.refine), pull limits back before "
+                                   "collisions; prints before/after figures and writes the annotation.")
+    s.add_argument("model")
+    s.add_argument("--joint", action="append")
+    s.add_argument("--no-tighten", action="store_true", help="keep the limits")
+    s.add_argument("--sink-weight", type=float, default=1.0,
+                   help="weight of contact sinking into the parent vs lifting off (default 1: symmetric; 3 suits "
+                        "thick rims, where the symmetric cost centres the hinge in the contact strip)")
+    s.add_argument("--dry-run", action="store_true", help="print, do not write")
+    s.set_defaults(func=cmd_refine)
+
+    s = sub.add_parser("import-urdf", help="make a project from an existing URDF",
+                       description="Read a URDF (refused if invalid: a link declared twice, two joints to one "
+                                   "child, a cycle, ...) with its meshes; PartNet-Mobility folders give the category "
+                                   "(meta.json) and part semantics (semantics.txt).")
+    s.add_argument("urdf")
+    s.add_argument("--out", required=True)
+    s.add_argument("--category", help="template category (default: from meta.json)")
+    s.add_argument("--force", action="store_true")
+    s.set_defaults(func=cmd_import)
+
+    s = sub.add_parser("export", help="write the URDF package",
+                       description="Per-part visual meshes with textures, collision meshes by convex decomposition "
+                                   "(CoACD), inertials from geometry, meta.json (urdf_metas.json fields). Refuses "
+                                   "invalid models and models that break their category template; the package is "
+                                   "reloaded with reart_data, yourdfpy and pybullet and must match.")
+    s.add_argument("model")
+    s.add_argument("--out", required=True)
+    s.add_argument("--density", type=float, default=500.0, help="kg/m^3 for the inertials")
+    s.add_argument("--no-template-check", action="store_true", help="export even if the template is not met")
+    s.add_argument("--collision-quality", default="fast", choices=["fast", "high"],
+                   help="CoACD settings (high: with manifold preprocessing, ~10x slower)")
+    s.add_argument("--force", action="store_true")
+    s.set_defaults(func=cmd_export)
+
+    s = sub.add_parser("templates", help="print the category templates")
+    s.add_argument("category", nargs="?")
+    s.set_defaults(func=cmd_templates)
+    return ap
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = build_parser()
+    args = ap.parse_args(argv)
+    logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING,
+                        format="%(levelname)s %(name)s: %(message)s")
+    try:
+        return int(args.func(args) or 0)
+    except ReartError as err:
+        print(f"faom: error: {err}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

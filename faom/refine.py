@@ -1,0 +1,372 @@
+"""Refining a joint: move its axis line (and tighten its limits) to fit the geometry.
+
+Revolute (and continuous) joints. Interpenetration alone is flat for a hinge (a lid turned about
+any line above its rim never collides), so the refinement combines:
+
+1. **direction**: the *contact-boundary line* (a PCA line through the child's samples that
+   touch the parent, within 8 % of the diagonal of the current line:
+   :func:`faom.joints.hinge_from_contact`), then snapped (within 12 deg) to the nearest of the
+   directions hinges run along: the canonical frame's axes and the directions both parts share
+   first, else any box axis, dominant face normal or face-face edge direction of either part
+   (:func:`faom.joints.axis_candidates`);
+2. **the child stays attached** (sweep-based contact preservation): over the first
+   ``qmax`` (0.5 rad) of the motion on each side of rest, the samples of the child that touch
+   the parent at rest (closer than 0.25 % of the diagonal), weighted by closeness to the
+   candidate axis (Gaussian, sigma 3 % of the diagonal), should keep their distance to the
+   parent. The cost is the weighted mean of ``|d_q - d_0|`` over those samples and states
+   (fraction of the diagonal). A hinge line offset from the true one makes the contact next to
+   it either sink into the parent or lift off, linearly in the offset; the position (two
+   offsets perpendicular to the axis) is searched on a coarse then a fine grid, then the
+   position is polished (Nelder-Mead; the direction too when it was not snapped); finally a
+   *knuckle* (a convincingly cylindrical patch of the child around the line, a hinge barrel:
+   :func:`faom.joints.knuckle_axis`) within 3 % of the diagonal moves the line onto its axis,
+   since a barrel turns about its own axis;
+3. **limits**: the full range is swept about the refined line and a limit beyond the state at
+   which the parts start to collide (penetration deeper than the tolerance) is pulled back to
+   the last collision-free state (limits are only ever tightened).
+
+Prismatic joints: the slide axis is snapped to the child's box axis or dominant face normal
+nearest the current axis (within 25 deg, :func:`faom.joints.propose_slide`), keeping the one
+whose sweep penetrates least; the origin does not matter for a slide and is kept.
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.optimize import minimize
+
+from reart_data.transforms import axis_angle
+
+from .joints import (
+    axis_candidates,
+    hinge_from_contact,
+    knuckle_axis,
+    propose_slide,
+    shared_directions,
+    snap_direction,
+    unit,
+)
+from .sweep import PEN_TOL, Sweeper, motion
+
+log = logging.getLogger(__name__)
+
+
+@dataclass
+class RefineOptions:
+    delta: float = 0.0025      # contact: closer than delta * diag at rest
+    sigma: float = 0.03        # weight of a contact sample: exp(-(r / (sigma * diag))^2)
+    qmax: float = 0.5          # rad of motion on each side of rest used by the cost
+    n_states: int = 6          # states per side in the cost
+    sink_weight: float = 1.0   # weight of a contact sample sinking into the parent (1: |d - d0| both ways)
+    coarse: float = 0.05       # half-width of the coarse position grid (fraction of diag)
+    coarse_step: float = 0.005
+    fine_step: float = 0.001
+    polish: bool = True
+    knuckle: bool = True
+    snap: bool = True
+    snap_deg: float = 12.0
+    tighten: bool = True
+    pen_tol: float = PEN_TOL
+
+
+@dataclass
+class LineFit:
+    origin: np.ndarray
+    axis: np.ndarray
+    lower: float
+    upper: float
+    cost: float = float("nan")
+    notes: list[str] = field(default_factory=list)
+
+
+def _perp_basis(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    e1 = unit(np.cross(a, [1.0, 0.0, 0.0] if abs(a[0]) < 0.9 else [0.0, 1.0, 0.0]))
+    return e1, np.cross(a, e1)
+
+
+class ContactCost:
+    """The attachment cost of a hinge line (see the module docstring) for one joint's sweep."""
+
+    def __init__(self, sweeper: Sweeper, lower: float, upper: float, opt: RefineOptions):
+        self.sw, self.opt = sweeper, opt
+        diag = sweeper.diag
+        mask = sweeper.d0_parent < opt.delta * diag
+        if mask.sum() < 20:  # parts that do not quite touch: the nearest samples
+            k = min(len(sweeper.d0_parent), 200)
+            mask = np.zeros(len(sweeper.d0_parent), dtype=bool)
+            mask[np.argsort(sweeper.d0_parent)[:k]] = True
+        self.pts = sweeper.points[mask]
+        self.d0 = sweeper.d0_parent[mask]
+        self.normals = None
+        if opt.sink_weight != 1.0 and len(self.pts):
+            self.normals = _toward_parent_normals(sweeper, self.pts)
+        q0 = float(np.clip(0.0, lower, upper))
+        hi = min(upper, q0 + opt.qmax)
+        lo = max(lower, q0 - opt.qmax)
+        qs = []
+        if hi > q0:
+            qs.extend(np.linspace(q0, hi, opt.n_states + 1)[1:])
+        if lo < q0:
+            qs.extend(np.linspace(q0, lo, opt.n_states + 1)[1:])
+        self.qs = np.array(qs)
+        self.evals = 0
+
+    def __call__(self, origin: np.ndarray, axis: np.ndarray) -> float:
+        self.evals += 1
+        a = unit(axis)
+        diag = self.sw.diag
+        r = np.linalg.norm(np.cross(self.pts - origin, a), axis=1)
+        w = np.exp(-(r / (self.opt.sigma * diag)) ** 2)
+        keep = w > 1e-3
+        if not keep.any() or len(self.qs) == 0:
+            return 1.0
+        pts, d0, w = self.pts[keep], self.d0[keep], w[keep]
+        nrm = None if self.normals is None else self.normals[keep]
+        total = 0.0
+        for q in self.qs:
+            T = motion("revolute", origin, a, q)
+            cur = pts @ T[:3, :3].T + T[:3, 3]
+            if nrm is None:
+                d = self.sw._dist(self.sw._parent_scene, cur)
+                v = np.abs(d - d0)
+            else:
+                d, c = _closest(self.sw._parent_scene, cur)
+                sunk = np.einsum("ij,ij->i", c - cur, nrm @ T[:3, :3].T) < 0
+                v = np.where(sunk, self.opt.sink_weight * d, np.abs(d - d0))
+            total += float((w * v).sum() / w.sum())
+        # far from any contact the weights vanish: penalise the lost support
+        support = float(w.sum()) / max(1.0, 0.05 * len(self.pts))
+        return total / len(self.qs) / diag + 0.01 * max(0.0, 1.0 - support)
+
+
+def _closest(scene, pts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    import open3d as o3d
+
+    ans = scene.compute_closest_points(o3d.core.Tensor(np.asarray(pts, np.float32)))
+    c = ans["points"].numpy().astype(float)
+    return np.linalg.norm(c - pts, axis=1), c
+
+
+def _toward_parent_normals(sw: Sweeper, pts: np.ndarray) -> np.ndarray:
+    """Unit normals of the child's surface at ``pts``, turned to face the parent where the two do
+    not quite touch (outward child normals otherwise)."""
+    import open3d as o3d
+
+    from .sweep import _scene
+
+    ans = _scene(sw.moving_mesh).compute_closest_points(o3d.core.Tensor(np.asarray(pts, np.float32)))
+    n = ans["primitive_normals"].numpy().astype(float)
+    n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-12)
+    d, c = _closest(sw._parent_scene, pts)
+    gap = c - pts
+    apart = d > 1e-6 * sw.diag
+    flip = apart & (np.einsum("ij,ij->i", gap, n) < 0)
+    n[flip] *= -1.0
+    return n
+
+
+def refine_revolute(sw: Sweeper, origin, axis, lower: float, upper: float,
+                    opt: RefineOptions | None = None) -> LineFit:
+    """Refine a hinge line (see the module docstring); ``origin``/``axis`` the current line."""
+    opt = opt or RefineOptions()
+    origin, axis = np.asarray(origin, float), unit(axis)
+    diag = sw.diag
+    notes = []
+    cost = ContactCost(sw, lower, upper, opt)
+    prop = hinge_from_contact(sw.points, sw.d0_parent, diag, guess=(origin, axis), delta=opt.delta)
+    if prop is not None:
+        c, u, info = prop
+        notes.append(f"contact line through {info['points']} samples (spread {info['spread']:.2f})")
+        axis = u
+    else:
+        notes.append("no straight contact run near the line")
+    if opt.snap:
+        child_c = axis_candidates(sw.moving_mesh)
+        parent_c = axis_candidates(sw.parent_mesh)
+        frame_axes = [np.eye(3)[i] for i in range(3)]
+        snapped, moved, snapped_dir = snap_direction(axis, child_c + parent_c, opt.snap_deg,
+                                                     preferred=frame_axes + shared_directions(child_c, parent_c))
+        if snapped_dir:
+            notes.append(f"direction snapped {moved:.1f} deg to a frame axis / edge direction of the parts")
+        axis = snapped
+    else:
+        snapped_dir = False
+    e1, e2 = _perp_basis(axis)
+
+    def grid(center: np.ndarray, half: float, step: float) -> tuple[np.ndarray, float]:
+        ks = np.arange(-half, half + 1e-12, step) * diag
+        best, best_c = center, cost(center, axis)
+        for dx in ks:
+            for dy in ks:
+                o = center + e1 * dx + e2 * dy
+                c_ = cost(o, axis)
+                if c_ < best_c:
+                    best, best_c = o, c_
+        return best, best_c
+
+    o1, _ = grid(origin, opt.coarse, opt.coarse_step)
+    o2, c2 = grid(o1, opt.coarse_step * 1.5, opt.fine_step)
+    a2 = axis
+    if opt.polish:
+        # the direction is polished too unless it was snapped to the parts' edges (the cost is
+        # nearly flat in tilt: a snapped direction is the better estimate)
+        n_par = 2 if snapped_dir else 4
+
+        def f(p):
+            p = np.concatenate([p, np.zeros(4 - n_par)])
+            a = unit(axis + e1 * p[2] + e2 * p[3])
+            return cost(o2 + (e1 * p[0] + e2 * p[1]) * diag, a)
+
+        simplex = np.array([[0, 0, 0, 0], [0.003, 0, 0, 0], [0, 0.003, 0, 0], [0, 0, 0.02, 0],
+                            [0, 0, 0, 0.02]])[:n_par + 1, :n_par]
+        res = minimize(f, np.zeros(n_par), method="Nelder-Mead",
+                       options={"xatol": 1e-4, "fatol": 1e-7, "maxiter": 200, "initial_simplex": simplex})
+        if res.fun < c2:
+            p = np.concatenate([res.x, np.zeros(4 - n_par)])
+            a2 = unit(axis + e1 * p[2] + e2 * p[3])
+            o2 = o2 + (e1 * p[0] + e2 * p[1]) * diag
+            c2 = float(res.fun)
+    notes.append(f"attachment cost {c2 * 100:.3f}% diag after {cost.evals} evaluations")
+    if opt.knuckle:
+        kn = knuckle_axis(sw.points, diag, (o2, a2))
+        if kn is not None:
+            ko, ka, info = kn
+            off = np.linalg.norm(np.cross(ko - o2, a2))
+            if off < 0.03 * diag:
+                notes.append(f"knuckle: cylinder r={info['radius'] * 100:.2f}% diag over {info['arc_deg']:.0f} deg "
+                             f"(rms {info['rms'] * 100:.2f}% diag) {off / diag * 100:.2f}% diag away: the pin is "
+                             "its axis")
+                o2 = ko - a2 * ((ko - o2) @ a2)
+                if not snapped_dir:
+                    a2 = ka
+    # keep the origin near the child: the foot of the child's centre on the line
+    cc = sw.moving_mesh.bounds.mean(axis=0) if len(sw.moving_mesh.vertices) else o2
+    o2 = o2 + a2 * ((cc - o2) @ a2)
+    return LineFit(o2, a2, lower, upper, c2, notes)
+
+
+def refine_prismatic(sw: Sweeper, origin, axis, lower: float, upper: float,
+                     opt: RefineOptions | None = None) -> LineFit:
+    """Snap a slide axis to the child's geometry (see the module docstring)."""
+    opt = opt or RefineOptions()
+    axis = unit(axis)
+    a, info = propose_slide(sw.moving_mesh, sw.parent_mesh, sw.points, sw.d0_parent, sw.diag, guess_axis=axis)
+    notes = [info.get("reason") or f"slide axis snapped to the child's box/face directions ({info['candidates']} "
+                                   "candidates)"]
+    res0 = sw.run(origin, axis, lower, upper, "prismatic", n_steps=12)
+    res1 = sw.run(origin, a, lower, upper, "prismatic", n_steps=12)
+    if res1.max_pen > res0.max_pen + opt.pen_tol * sw.diag:
+        notes.append(f"kept the current axis: the snapped one penetrates {res1.max_pen / sw.diag * 100:.2f}% diag")
+        a = axis
+    return LineFit(np.asarray(origin, float), a, lower, upper, float("nan"), notes)
+
+
+def tighten_limits(sw: Sweeper, jtype: str, origin, axis, lower: float, upper: float,
+                   pen_tol: float = PEN_TOL, n_steps: int = 48) -> tuple[float, float, list[str]]:
+    """Pull each limit back to the last state before the parts collide (never widen)."""
+    res = sw.run(origin, axis, lower, upper, jtype, n_steps=n_steps, pen_tol=pen_tol)
+    notes = []
+    q = res.states
+    lo, hi = lower, upper
+    q0 = float(np.clip(0.0, lower, upper))
+    if res.collide_upper is not None:
+        ok = q[(q >= q0) & (q < res.collide_upper)]
+        hi = float(ok.max()) if len(ok) else q0
+        notes.append(f"upper limit {upper:.4g} -> {hi:.4g} (parts collide from {res.collide_upper:.4g})")
+    if res.collide_lower is not None:
+        ok = q[(q <= q0) & (q > res.collide_lower)]
+        lo = float(ok.min()) if len(ok) else q0
+        notes.append(f"lower limit {lower:.4g} -> {lo:.4g} (parts collide from {res.collide_lower:.4g})")
+    return lo, hi, notes
+
+
+def refine_joint(sw: Sweeper, jtype: str, origin, axis, lower: float, upper: float,
+                 opt: RefineOptions | None = None) -> LineFit:
+    """Refine one joint of type ``jtype``; fixed joints are returned unchanged."""
+    opt = opt or RefineOptions()
+    if jtype in ("revolute", "continuous"):
+        fit = refine_revolute(sw, origin, axis, lower, upper, opt)
+    elif jtype == "prismatic":
+        fit = refine_prismatic(sw, origin, axis, lower, upper, opt)
+    else:
+        return LineFit(np.asarray(origin, float), unit(axis), lower, upper, float("nan"), ["fixed joint: unchanged"])
+    if opt.tighten and jtype in ("revolute", "prismatic"):
+        lo, hi, notes = tighten_limits(sw, jtype, fit.origin, fit.axis, lower, upper, opt.pen_tol)
+        fit.lower, fit.upper = lo, hi
+        fit.notes.extend(notes)
+    return fit
+
+
+def line_errors(o_ref, a_ref, o, a, extent_pts: np.ndarray) -> tuple[float, float]:
+    """(axis angle in degrees, up to sign; largest distance between the two lines over the extent
+    of ``extent_pts`` along the line ``(o, a)``) — the recovery measure of the report."""
+    a_ref, a = unit(a_ref), unit(a)
+    ang = float(np.degrees(np.arccos(min(1.0, abs(float(a_ref @ a))))))
+    t = (np.asarray(extent_pts) - o) @ a
+    dists = [np.linalg.norm(np.cross(o + a * tt - o_ref, a_ref)) for tt in (t.min(), t.max())]
+    return ang, float(max(dists))
+
+
+def perturb(origin, axis, diag: float, rng: np.random.Generator, tilt_deg=(5.0, 10.0),
+            shift=(0.02, 0.05)) -> tuple[np.ndarray, np.ndarray]:
+    """A perturbed guess: axis tilted by a random angle in ``tilt_deg`` about a random
+    perpendicular, origin moved by ``shift`` (fractions of ``diag``) in a random direction."""
+    axis = unit(axis)
+    t = rng.normal(size=3)
+    t -= (t @ axis) * axis
+    t = unit(t)
+    a = axis_angle(t, np.radians(rng.uniform(*tilt_deg))) @ axis
+    d = rng.normal(size=3)
+    d = unit(d - (d @ axis) * axis)
+    return np.asarray(origin, float) + d * rng.uniform(*shift) * diag, a
+
+
+@dataclass
+class JointRefinement:
+    """Before and after figures of one refined joint (lengths in the project's units)."""
+
+    joint: str
+    type: str
+    before: LineFit
+    after: LineFit
+    pen_before: float
+    pen_after: float
+    gap_before: float
+    gap_after: float
+    moved: float
+    turned_deg: float
+
+
+def refine_project(project, joints: list[str] | None = None, opt: RefineOptions | None = None,
+                   n_points: int = 6000, save: bool = True) -> list[JointRefinement]:
+    """Refine the named (default: every movable) joints of a project and write the annotation."""
+    from tqdm import tqdm
+
+    opt = opt or RefineOptions()
+    meshes = project.part_meshes()
+    model = project.articulated(meshes)
+    specs = [project.joint(n) for n in joints] if joints else [j for j in project.joints if j.movable]
+    out = []
+    for j in tqdm(specs, desc="refine", unit="joint", disable=None):
+        if not j.movable:
+            continue
+        lo, hi = j.range()
+        sw = Sweeper(model, j.name, n_points=n_points, meshes=meshes)
+        r0 = sw.run(j.origin, j.axis, lo, hi, j.type, n_steps=24)
+        fit = refine_joint(sw, j.type, j.origin, j.axis, lo, hi, opt)
+        r1 = sw.run(fit.origin, fit.axis, fit.lower, fit.upper, j.type, n_steps=24)
+        before = LineFit(j.origin, unit(j.axis), lo, hi)
+        ang, dist = line_errors(j.origin, j.axis, fit.origin, fit.axis, sw.moving_mesh.vertices)
+        g = (lambda r: max(r.max_gap, r.max_gap_ends)) if j.type != "prismatic" else (lambda r: r.max_gap)
+        out.append(JointRefinement(j.name, j.type, before, fit, r0.max_pen, r1.max_pen, g(r0), g(r1), dist, ang))
+        if j.type == "continuous":
+            new = type(j)(j.name, j.type, j.parent, j.child, fit.origin, fit.axis)
+        else:
+            new = type(j)(j.name, j.type, j.parent, j.child, fit.origin, fit.axis, fit.lower, fit.upper)
+        project.set_joint(new)
+    if save:
+        project.save()
+    return out
