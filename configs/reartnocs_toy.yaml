@@ -1,4 +1,4 @@
-# ReArtNOCS: the short CPU run (a few minutes) on the toy data of reartnocs.make_toy_data.
+# ReArtNOCS: the short CPU run (a few minutes) on the toy data of samert.toy_data.
 # Make the data first (docs/reartnocs.md), then: python -m reartnocs train configs/reartnocs_toy.yaml
 data:
   train: [out/reartnocs/data/train]        # 240 samples, 7 seen models

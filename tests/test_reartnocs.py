@@ -1,6 +1,6 @@
 """ReArtNOCS: crops and labels, PointNet++ ops, loss, pose recovery and refinement, train/eval CLI.
 
-Data: real articulated models on a real desk (``reartnocs.make_toy_data``, no physics), rendered
+Data: real articulated models on a real desk (``samert.toy_data``, no physics), rendered
 once per module into a temporary dataset with the depth sensor model off.
 """
 
@@ -45,7 +45,7 @@ def one_thread():
 @pytest.fixture(scope="module")
 def toy(real_data, tmp_path_factory):
     """10 samples (2 shards) of 1-2 instances, depth noise off, no shadows (fast)."""
-    from reartnocs.make_toy_data import make_dataset
+    from samert.toy_data import make_dataset
 
     out = tmp_path_factory.mktemp("toy") / "ds"
     return make_dataset(out, real_data, samples=10, seed=5, models=MODELS, unseen=["laptop_10040"],

@@ -3,7 +3,7 @@
 A development tool, not library code: it needs ``samert`` (the renderer and compositor), which the
 rest of ``reartnocs`` never imports. It stands in for ``samert generate`` until that lands:
 
-    python -m reartnocs.make_toy_data OUT --real /work/shared/real --samples 200 --seed 0 \\
+    python -m samert.toy_data OUT --real /work/shared/real --samples 200 --seed 0 \\
         --unseen laptop_10040
 
 writes ``OUT/000000.tar ...`` and ``OUT/manifest.json`` (with ``split: {seen, unseen}`` model ids).
@@ -153,13 +153,13 @@ def make_dataset(out: str | Path, real_root: str | Path, samples: int, seed: int
     save_manifest(out, {"shards": entries, "counts": {"samples": made},
                         "split": {"seen": sorted(m.model_id for m in toy if m.model_id not in unseen),
                                   "unseen": unseen},
-                        "generator": {"tool": "reartnocs.make_toy_data", "seed": seed, "tries": index}})
+                        "generator": {"tool": "samert.toy_data", "seed": seed, "tries": index}})
     log.info("wrote %d samples in %d shards to %s", made, len(entries), out)
     return out
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m reartnocs.make_toy_data", description=__doc__.split("\n")[0])
+    ap = argparse.ArgumentParser(prog="python -m samert.toy_data", description=__doc__.split("\n")[0])
     ap.add_argument("out")
     ap.add_argument("--real", required=True, help="the shared real data folder (REART_REAL_DATA)")
     ap.add_argument("--samples", type=int, default=100)
