@@ -19,6 +19,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial import ConvexHull, QhullError
 
+from .transforms import rotation_angle
+
 log = logging.getLogger(__name__)
 
 # Thresholds of the paper's table (ReArtNOCS, Experiments: Metrics).
@@ -43,8 +45,7 @@ def rotation_error_deg(R_pred: np.ndarray, R_gt: np.ndarray, sym_axis: Sequence[
     R_pred, R_gt = np.asarray(R_pred, float), np.asarray(R_gt, float)
     if sym_axis is not None:
         return vector_angle_deg(R_pred @ np.asarray(sym_axis, float), R_gt @ np.asarray(sym_axis, float))
-    cos = (np.trace(R_pred.T @ R_gt) - 1.0) / 2.0
-    return float(np.degrees(np.arccos(np.clip(cos, -1.0, 1.0))))
+    return float(np.degrees(rotation_angle(R_pred, R_gt)))
 
 
 def translation_error_cm(t_pred: Sequence[float], t_gt: Sequence[float]) -> float:
