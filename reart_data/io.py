@@ -43,3 +43,12 @@ def atomic_write_bytes(path: str | Path, data: bytes) -> None:
 def atomic_write_text(path: str | Path, text: str) -> None:
     """Write text (UTF-8) to ``path`` atomically."""
     atomic_write_bytes(path, text.encode("utf-8"))
+
+
+def cache_dir() -> Path:
+    """Where converted assets are kept: ``$REART_CACHE_DIR``, else ``$XDG_CACHE_HOME/reart-data``,
+    else ``~/.cache/reart-data``."""
+    if os.environ.get("REART_CACHE_DIR"):
+        return Path(os.environ["REART_CACHE_DIR"])
+    base = os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache"
+    return Path(base) / "reart-data"

@@ -30,6 +30,7 @@ from lxml import etree
 from trimesh.resolvers import Resolver
 
 from .errors import InputError
+from .io import cache_dir
 from .transforms import make_T, rpy_to_matrix
 
 log = logging.getLogger(__name__)
@@ -264,15 +265,6 @@ class _ConfinedResolver(Resolver):
 
     def keys(self):
         return iter(())
-
-
-def cache_dir() -> Path:
-    """Where converted assets are kept: ``$REART_CACHE_DIR``, else ``$XDG_CACHE_HOME/reart-data``,
-    else ``~/.cache/reart-data``."""
-    if os.environ.get("REART_CACHE_DIR"):
-        return Path(os.environ["REART_CACHE_DIR"])
-    base = os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache"
-    return Path(base) / "reart-data"
 
 
 def fbx_unit_scale(path: Path) -> float:

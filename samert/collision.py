@@ -10,7 +10,7 @@ the visual mesh: CoACD's voxel remeshing of non-manifold input (a few % of the s
 leak into resting heights. Pieces are in the same frame and units as the input; scale them at
 load time.
 
-Cache. ``cache_dir() / "collision" / <key[:2]> / <key>/`` (``reart_data.urdf.cache_dir``, i.e.
+Cache. ``cache_dir() / "collision" / <key[:2]> / <key>/`` (``reart_data.io.cache_dir``, i.e.
 ``$REART_CACHE_DIR`` or ``~/.cache/reart-data``) holds ``pieces.npz``, one ``piece_NNN.obj`` per
 piece (what pybullet loads) and ``meta.json``; the key is the SHA-256 of the mesh's vertices and
 faces and of the parameters. A folder is built under a temporary name and renamed into place, so
@@ -39,8 +39,8 @@ import trimesh
 from scipy.spatial import ConvexHull, QhullError
 
 from reart_data.errors import InputError
+from reart_data.io import cache_dir as _asset_cache_dir
 from reart_data.transforms import invert
-from reart_data.urdf import cache_dir as _asset_cache_dir
 
 log = logging.getLogger(__name__)
 

@@ -17,8 +17,8 @@ from pathlib import Path
 import numpy as np
 
 from reart_data.errors import InputError
+from reart_data.io import cache_dir
 from reart_data.shards import shard_name, write_shard
-from reart_data.urdf import cache_dir
 
 from .backgrounds import BackgroundLibrary, analyse_library, import_backgrounds
 from .config import JobConfig
