@@ -12,7 +12,6 @@ from __future__ import annotations
 import json
 import logging
 import math
-import tarfile
 from collections import defaultdict
 from collections.abc import Iterable, Iterator, Mapping
 from dataclasses import dataclass, field
@@ -37,7 +36,7 @@ from .metrics import (
     translation_error_cm,
     vector_angle_deg,
 )
-from .shards import load_manifest, shard_paths
+from .shards import iter_labels, load_manifest
 
 log = logging.getLogger(__name__)
 
@@ -52,30 +51,6 @@ EXTRA_COLUMNS = ("AP_5deg5cm", "AP_10deg10cm", "det2d_AP_0.5", "joint_type_acc",
 
 
 # ------------------------------------------------------------------------------------- reading
-def iter_labels(dataset: str | Path) -> Iterator[tuple[str, dict]]:
-    """``(key, label document)`` of every sample of a dataset folder (manifest order) or one shard,
-    reading only the ``.json`` members (no image decoding)."""
-    dataset = Path(dataset)
-    paths = shard_paths(dataset) if dataset.is_dir() else [dataset]
-    for path in paths:
-        if not path.is_file():
-            raise InputError("shard does not exist", path)
-        try:
-            with tarfile.open(path, mode="r:") as tar:
-                for info in tar:
-                    if not (info.isfile() and info.name.endswith(".json")):
-                        continue
-                    key = info.name.partition(".")[0]
-                    f = tar.extractfile(info)
-                    try:
-                        doc = json.loads(f.read().decode("utf-8")) if f else None
-                    except (UnicodeDecodeError, json.JSONDecodeError) as e:
-                        raise InputError(f"{info.name} is not valid JSON ({e})", path) from None
-                    yield key, doc
-        except (tarfile.ReadError, EOFError) as e:
-            raise InputError(f"shard is truncated or corrupt ({e})", path) from None
-
-
 def _samples_of(doc: object, where: Path) -> Iterator[tuple[str, object]]:
     if isinstance(doc, dict) and "key" in doc and "samples" not in doc:
         doc = [doc]  # JSON lines with a single line

@@ -230,3 +230,27 @@ def iter_samples(folder_or_shards: str | Path | Iterable[str | Path], skip_bad: 
         shards = [Path(p) for p in folder_or_shards]
     for path in shards:
         yield from read_shard(path, skip_bad=skip_bad)
+
+
+def iter_labels(dataset: str | Path) -> Iterator[tuple[str, dict]]:
+    """``(key, label document)`` of every sample of a dataset folder (manifest order) or one shard,
+    reading only the ``.json`` members (no image decoding)."""
+    dataset = Path(dataset)
+    paths = shard_paths(dataset) if dataset.is_dir() else [dataset]
+    for path in paths:
+        if not path.is_file():
+            raise InputError("shard does not exist", path)
+        try:
+            with tarfile.open(path, mode="r:") as tar:
+                for info in tar:
+                    if not (info.isfile() and info.name.endswith(".json")):
+                        continue
+                    key = info.name.partition(".")[0]
+                    f = tar.extractfile(info)
+                    try:
+                        doc = json.loads(f.read().decode("utf-8")) if f else None
+                    except (UnicodeDecodeError, json.JSONDecodeError) as e:
+                        raise InputError(f"{info.name} is not valid JSON ({e})", path) from None
+                    yield key, doc
+        except (tarfile.ReadError, EOFError) as e:
+            raise InputError(f"shard is truncated or corrupt ({e})", path) from None

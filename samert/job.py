@@ -22,7 +22,7 @@ import numpy as np
 
 from reart_data.errors import InputError
 from reart_data.io import atomic_write_text
-from reart_data.shards import read_shard, save_manifest, sha256_file, shard_name, write_shard
+from reart_data.shards import iter_labels, save_manifest, sha256_file, shard_name, write_shard
 
 from .config import JobConfig
 
@@ -128,11 +128,11 @@ def write_manifest(cfg: JobConfig, out: Path, models: dict, backgrounds: list[st
     for i, rng in enumerate(shard_ranges(cfg)):
         path = out / shard_name(i)
         keys = []
-        for s in read_shard(path):
-            keys.append(s.key)
-            instances += len(s.instances)
-            per_cat.update(inst["category"] for inst in s.instances)
-            rejected.update(s.labels.get("rejected", {}))
+        for key, labels in iter_labels(path):
+            keys.append(key)
+            instances += len(labels["instances"])
+            per_cat.update(inst["category"] for inst in labels["instances"])
+            rejected.update(labels.get("rejected", {}))
         if len(keys) != len(rng):
             raise InputError(f"shard holds {len(keys)} samples, expected {len(rng)}", path)
         entries.append({"name": path.name, "samples": len(keys), "first_key": keys[0], "last_key": keys[-1],

@@ -16,7 +16,6 @@ from reart_data.evaluate import (
     EvalSettings,
     evaluate,
     ground_truth_predictions,
-    iter_labels,
     load_predictions,
     save_predictions,
 )
@@ -32,6 +31,7 @@ from reart_data.metrics import (
     translation_error_cm,
     vector_angle_deg,
 )
+from reart_data.shards import iter_labels
 from reart_data.transforms import axis_angle
 
 I3 = np.eye(3)
