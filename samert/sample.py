@@ -90,9 +90,7 @@ class SampleMaker:
             on_desk = None
             if plane is not None:
                 on_desk = desk_pixels(pts, plane[0], plane[1], self.params.composite.desk_band_m)
-            rows, cols = np.nonzero(valid)
-            self._frame_data = {"frame": frame, "valid": valid, "points": pts[valid], "on_desk": on_desk,
-                                "valid_rows": rows, "valid_cols": cols, "plane": plane}
+            self._frame_data = {"frame": frame, "valid": valid, "points": pts, "on_desk": on_desk, "plane": plane}
             self._frame_key = key
         return self._frame_data
 
@@ -183,30 +181,35 @@ class SampleMaker:
                               for it in items])
         center = (pts.min(axis=0) + pts.max(axis=0)) / 2
         radius = max(float(np.linalg.norm(pts - center, axis=1).max()), 0.02) * 1.05
-        region = self._shadow_region(pts, strongest.direction, fd, color.shape[:2])
-        if region is None:
+        box = self._shadow_region(pts, strongest.direction, fd, color.shape[:2])
+        if box is None:
             return color
+        y0, y1, x0, x1 = box
         T_view_cam = light_view(strongest.direction, center, radius)
         depth = renderer.render_view_depth(items, T_view_cam, radius, cp.shadow_map_px, 0.0, 4.0 * radius)
-        shadow = np.zeros(color.shape[:2], np.float32)
-        sel = region[fd["valid_rows"], fd["valid_cols"]]
-        shadow[fd["valid_rows"][sel], fd["valid_cols"][sel]] = shadow_mask(
-            fd["points"][sel], depth, T_view_cam, radius, cp.shadow_bias_m)
-        ys, xs = np.nonzero(shadow)
-        if len(xs) == 0:
+        # The shadow test at every other pixel of the box, then upsampled and blurred (soft edges).
+        sub_valid = fd["valid"][y0:y1:2, x0:x1:2]
+        if not sub_valid.any():
             return color
-        y0, y1, x0, x1 = max(ys.min() - 6, 0), ys.max() + 7, max(xs.min() - 6, 0), xs.max() + 7
-        shadow[y0:y1, x0:x1] = cv2.GaussianBlur(shadow[y0:y1, x0:x1], (0, 0), 1.5)  # soft edges
+        low = np.zeros(sub_valid.shape, np.float32)
+        low[sub_valid] = shadow_mask(fd["points"][y0:y1:2, x0:x1:2][sub_valid], depth, T_view_cam, radius,
+                                     cp.shadow_bias_m)
+        if not low.any():
+            return color
+        shadow = cv2.resize(low, (x1 - x0, y1 - y0), interpolation=cv2.INTER_LINEAR)
+        shadow = cv2.GaussianBlur(shadow, (0, 0), 1.5)
+        shadow[~fd["valid"][y0:y1, x0:x1]] = 0.0
         light = strongest.intensity * float(np.mean(strongest.color))
         share = light / (light + float(np.mean(ambient)))
-        factor = 1.0 - cp.shadow_strength * share * shadow[y0:y1, x0:x1, None]
+        factor = 1.0 - cp.shadow_strength * share * shadow[..., None]
         out = color.copy()
         out[y0:y1, x0:x1] = np.clip(np.rint(color[y0:y1, x0:x1] * factor), 0, 255).astype(np.uint8)
         return out
 
-    def _shadow_region(self, pts: np.ndarray, direction, fd: dict, shape) -> np.ndarray | None:
-        """Image pixels where the objects' shadow can fall: the box around the objects and their
-        projection along the light onto the desk plane (None: the light grazes or misses the desk)."""
+    def _shadow_region(self, pts: np.ndarray, direction, fd: dict, shape) -> tuple[int, int, int, int] | None:
+        """``(y0, y1, x0, x1)``: the image box where the objects' shadow can fall, around the objects
+        and their projection along the light onto the desk plane (None: the light grazes or misses
+        the desk)."""
         d = np.asarray(direction, float)
         d /= np.linalg.norm(d)
         cand = [pts]
@@ -228,9 +231,7 @@ class SampleMaker:
         x1, y1 = np.clip(np.ceil(uv.max(axis=0)) + 9, 0, [W, H]).astype(int)
         if x1 <= x0 or y1 <= y0:
             return None
-        region = np.zeros(shape, bool)
-        region[y0:y1, x0:x1] = True
-        return region
+        return int(y0), int(y1), int(x0), int(x1)
 
     def labels(self, scene: Scene, frame: RGBDFrame, desk_plane, inst_all: np.ndarray, part_all: np.ndarray,
                inst_vis: np.ndarray, part_vis: np.ndarray, background_info: dict) -> dict:
