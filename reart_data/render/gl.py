@@ -16,7 +16,7 @@ import numpy as np
 
 from ..camera import Intrinsics
 from ..errors import RenderSetupError
-from ..transforms import T_GL_CV
+from ..transforms import T_GL_CV, apply
 from . import context  # noqa: F401  (chooses the GL platform before PyOpenGL is imported)
 from .scene import DEFAULT_AMBIENT, DEFAULT_LIGHTS, Light, RenderItem, RenderMesh, RenderOutput
 
@@ -248,7 +248,22 @@ class GLRenderer:
         GL.glClearBufferfv(GL.GL_DEPTH, 0, np.ones(1, np.float32))
 
         self._draw(items, self._proj_cv, lights, ambient)
-        return self._read(W, H)
+        return self._read(W, H, self._screen_box(items))
+
+    def _screen_box(self, items: list[RenderItem]) -> tuple[int, int, int, int]:
+        """``(x0, y0, x1, y1)`` pixels (max exclusive, rows top-first) that hold every item: the
+        projection of their bounding boxes' corners; the whole image if any corner is behind
+        the near plane. Only this box is read back."""
+        W, H = self.intrinsics.width, self.intrinsics.height
+        if not items:
+            return 0, 0, 0, 0
+        corners = np.concatenate([apply(np.asarray(it.T_cam_obj, float), it.mesh.box_corners) for it in items])
+        if (corners[:, 2] <= self.near).any():
+            return 0, 0, W, H
+        uv = self.intrinsics.project(corners)
+        x0, y0 = np.clip(np.floor(uv.min(axis=0)) - 1, 0, [W, H]).astype(int)
+        x1, y1 = np.clip(np.ceil(uv.max(axis=0)) + 2, 0, [W, H]).astype(int)
+        return int(x0), int(y0), int(max(x1, x0)), int(max(y1, y0))
 
     def _draw(self, items: list[RenderItem], proj_cv: np.ndarray, lights, ambient,
               T_view_cam: np.ndarray | None = None) -> None:
@@ -329,26 +344,34 @@ class GLRenderer:
         self._view = (size, fbo, rbos)
         return fbo
 
-    def _read(self, W: int, H: int) -> RenderOutput:
-        GL.glPixelStorei(GL.GL_PACK_ALIGNMENT, 1)
-        rgba = np.empty((H, W, 4), np.uint8)
-        geom = np.empty((H, W, 4), np.float32)
-        ids = np.empty((H, W, 2), np.uint32)
-        for attachment, out, fmt, gltype in (
-            (GL.GL_COLOR_ATTACHMENT0, rgba, GL.GL_RGBA, GL.GL_UNSIGNED_BYTE),
-            (GL.GL_COLOR_ATTACHMENT1, geom, GL.GL_RGBA, GL.GL_FLOAT),
-            (GL.GL_COLOR_ATTACHMENT2, ids, GL.GL_RG_INTEGER, GL.GL_UNSIGNED_INT),
-        ):
-            GL.glReadBuffer(attachment)
-            _raw_read_pixels(0, 0, W, H, fmt, gltype, out.ctypes.data_as(ctypes.c_void_p))
-        rgb, geom, ids = rgba[::-1, :, :3], geom[::-1], ids[::-1]  # GL rows are bottom-first
-        return RenderOutput(
-            rgb=np.ascontiguousarray(rgb),
-            depth=np.ascontiguousarray(geom[..., 3]),
-            instance_id=ids[..., 0].astype(np.uint16),
-            part_id=ids[..., 1].astype(np.uint16),
-            nocs=np.ascontiguousarray(geom[..., :3]),
-        )
+    def _read(self, W: int, H: int, box: tuple[int, int, int, int]) -> RenderOutput:
+        """The maps, read back from the GPU inside ``box`` only (background elsewhere)."""
+        rgb = np.zeros((H, W, 3), np.uint8)
+        depth = np.full((H, W), np.nan, np.float32)
+        instance = np.zeros((H, W), np.uint16)
+        part = np.zeros((H, W), np.uint16)
+        nocs = np.full((H, W, 3), np.nan, np.float32)
+        x0, y0, x1, y1 = box
+        w, h = x1 - x0, y1 - y0
+        if w > 0 and h > 0:
+            GL.glPixelStorei(GL.GL_PACK_ALIGNMENT, 1)
+            rgba = np.empty((h, w, 4), np.uint8)
+            geom = np.empty((h, w, 4), np.float32)
+            ids = np.empty((h, w, 2), np.uint32)
+            gl_y = H - y1  # GL rows are bottom-first
+            for attachment, out, fmt, gltype in (
+                (GL.GL_COLOR_ATTACHMENT0, rgba, GL.GL_RGBA, GL.GL_UNSIGNED_BYTE),
+                (GL.GL_COLOR_ATTACHMENT1, geom, GL.GL_RGBA, GL.GL_FLOAT),
+                (GL.GL_COLOR_ATTACHMENT2, ids, GL.GL_RG_INTEGER, GL.GL_UNSIGNED_INT),
+            ):
+                GL.glReadBuffer(attachment)
+                _raw_read_pixels(x0, gl_y, w, h, fmt, gltype, out.ctypes.data_as(ctypes.c_void_p))
+            rgb[y0:y1, x0:x1] = rgba[::-1, :, :3]
+            depth[y0:y1, x0:x1] = geom[::-1, :, 3]
+            nocs[y0:y1, x0:x1] = geom[::-1, :, :3]
+            instance[y0:y1, x0:x1] = ids[::-1, :, 0]
+            part[y0:y1, x0:x1] = ids[::-1, :, 1]
+        return RenderOutput(rgb=rgb, depth=depth, instance_id=instance, part_id=part, nocs=nocs)
 
     def close(self) -> None:
         """Free the GPU buffers and the context."""

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import itertools
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 import trimesh
@@ -64,6 +65,12 @@ class RenderMesh:
             if c.shape[1] == 3:
                 c = np.concatenate([c, np.full((len(c), 1), 255, np.uint8)], axis=1)
             self.colors = np.ascontiguousarray(c)
+
+    @cached_property
+    def box_corners(self) -> np.ndarray:
+        """(8, 3) corners of the vertices' axis-aligned bounding box (mesh frame)."""
+        lo, hi = self.vertices.min(axis=0).astype(float), self.vertices.max(axis=0).astype(float)
+        return np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])])
 
     @property
     def textured(self) -> bool:
