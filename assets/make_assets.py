@@ -30,8 +30,6 @@ import argparse
 import hashlib
 import json
 import logging
-import os
-import shutil
 import sys
 import tempfile
 from collections.abc import Callable
@@ -49,6 +47,7 @@ import scenes  # noqa: E402  (siblings of this script)
 import shapes  # noqa: E402
 from shapes import JointSpec, ModelSpec  # noqa: E402
 
+from reart_data.io import atomic_folder  # noqa: E402
 from reart_data.transforms import axis_angle, make_T  # noqa: E402
 
 log = logging.getLogger("make_assets")
@@ -71,18 +70,6 @@ def write_json(path: Path, data: object) -> None:
     """Stable JSON (sorted keys, 1-space indent, trailing newline)."""
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(json.dumps(data, indent=1, sort_keys=True, allow_nan=False) + "\n")
-
-
-def swap_into_place(tmp: Path, final: Path) -> None:
-    """Replace folder ``final`` by the complete folder ``tmp`` (same parent) with renames only."""
-    os.chmod(tmp, 0o755)  # mkdtemp makes 0700 folders
-    old = None
-    if final.exists():
-        old = Path(tempfile.mkdtemp(prefix=f".{final.name}.", suffix=".old", dir=final.parent))
-        os.replace(final, old / final.name)
-    os.replace(tmp, final)
-    if old is not None:
-        shutil.rmtree(old, ignore_errors=True)
 
 
 def joint_transform(j: JointSpec, q: float) -> np.ndarray:
@@ -213,21 +200,11 @@ def main(argv: list[str] | None = None) -> int:
 
     def build(root: Path) -> None:
         if args.only in (None, "models"):
-            tmp = Path(tempfile.mkdtemp(prefix=".models.", suffix=".part", dir=root))
-            try:
+            with atomic_folder(root / "models") as tmp:
                 build_models(tmp, build_with_faom, args.ids, progress)
-                swap_into_place(tmp, root / "models")
-            except BaseException:
-                shutil.rmtree(tmp, ignore_errors=True)
-                raise
         if args.only in (None, "backgrounds"):
-            tmp = Path(tempfile.mkdtemp(prefix=".backgrounds.", suffix=".part", dir=root))
-            try:
+            with atomic_folder(root / "backgrounds") as tmp:
                 build_backgrounds(tmp, args.ids, progress)
-                swap_into_place(tmp, root / "backgrounds")
-            except BaseException:
-                shutil.rmtree(tmp, ignore_errors=True)
-                raise
 
     if args.check_determinism:
         with tempfile.TemporaryDirectory(prefix="make_assets_det_") as d:

@@ -56,7 +56,6 @@ import copy
 import hashlib
 import json
 import logging
-import shutil
 from dataclasses import dataclass
 from functools import cached_property
 from pathlib import Path
@@ -66,7 +65,7 @@ import trimesh
 import yaml
 
 from reart_data.errors import InputError
-from reart_data.io import atomic_write_text
+from reart_data.io import atomic_write_text, replace_folder
 from reart_data.model import JOINT_TYPES, ArticulatedModel, Joint, Link
 from reart_data.transforms import apply, invert, make_T
 
@@ -638,15 +637,7 @@ def new_project_dir(out: Path, overwrite: bool = False) -> tuple[Path, Path]:
 
 def commit_dir(tmp: Path, out: Path) -> None:
     """Move a finished temporary folder into place (replacing ``out``)."""
-    if out.exists():
-        old = out.with_name(f".{out.name}.old")
-        if old.exists():
-            shutil.rmtree(old)
-        out.rename(old)
-        tmp.rename(out)
-        shutil.rmtree(old, ignore_errors=True)
-    else:
-        tmp.rename(out)
+    replace_folder(tmp, out)
 
 
 def frame_apply(T_scan_canon: np.ndarray, pts) -> np.ndarray:

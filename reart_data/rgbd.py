@@ -24,9 +24,6 @@ from __future__ import annotations
 import fnmatch
 import json
 import logging
-import os
-import shutil
-import tempfile
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from functools import lru_cache
@@ -38,6 +35,7 @@ import numpy as np
 from . import image_io
 from .camera import Intrinsics, load_intrinsics
 from .errors import InputError
+from .io import atomic_folder
 
 log = logging.getLogger(__name__)
 
@@ -478,25 +476,12 @@ def save_frame(folder: str | Path, frame: RGBDFrame, *, depth_scale: float = 0.0
         text = json.dumps(meta, indent=2, allow_nan=False)
     except (TypeError, ValueError) as e:
         raise InputError(f"frame source is not JSON-serialisable ({e})", folder) from None
-    folder.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{folder.name}.", suffix=".part", dir=folder.parent))
-    try:
+    with atomic_folder(folder) as tmp:
         image_io.save_color(tmp / "color.png", frame.color)
         image_io.save_depth_png(tmp / "depth.png", frame.depth, depth_scale)
         if exr:
             image_io.save_exr(tmp / "depth.exr", frame.depth)
         (tmp / FRAME_JSON).write_text(text)
-        os.chmod(tmp, 0o755)
-        old = None
-        if folder.exists():
-            old = Path(tempfile.mkdtemp(prefix=f".{folder.name}.", suffix=".old", dir=folder.parent))
-            os.replace(folder, old / folder.name)
-        os.replace(tmp, folder)
-        if old is not None:
-            shutil.rmtree(old, ignore_errors=True)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
     return folder
 
 

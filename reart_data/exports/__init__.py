@@ -10,14 +10,11 @@ from __future__ import annotations
 
 import contextlib
 import json
-import os
-import shutil
-import tempfile
 from collections.abc import Iterator
 from pathlib import Path
 
 from ..errors import InputError
-from ..io import atomic_write_text
+from ..io import atomic_folder, atomic_write_text
 from ..shards import iter_samples, load_manifest
 
 MARKER = "reart_export.json"
@@ -50,27 +47,10 @@ def staged_output(out: str | Path, force: bool, info: dict, dataset: str | Path 
     and move it to ``out`` (replacing an earlier export); on failure remove it."""
     out = Path(out)
     check_out(out, force, None if dataset is None else Path(dataset))
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", suffix=".partial", dir=out.parent))
-    mask = os.umask(0)
-    os.umask(mask)
-    os.chmod(tmp, 0o777 & ~mask)
-    try:
+    with atomic_folder(out) as tmp:
         yield tmp
         atomic_write_text(tmp / MARKER, json.dumps(info, indent=1, sort_keys=True) + "\n")
         check_out(out, force)  # again: something may have appeared meanwhile
-        if out.exists() and any(out.iterdir()):
-            old = Path(tempfile.mkdtemp(prefix=f".{out.name}.", suffix=".old", dir=out.parent))
-            os.replace(out, old / "export")
-            os.replace(tmp, out)
-            shutil.rmtree(old, ignore_errors=True)
-        else:
-            if out.exists():
-                out.rmdir()
-            os.replace(tmp, out)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
 
 
 def samples_with_progress(dataset: str | Path, progress: bool, desc: str):
