@@ -310,9 +310,10 @@ class GLRenderer:
 
         The square view spans ``[-half_extent, half_extent]`` metres in x and y about the view
         frame's origin, ``size`` x ``size`` pixels, depth range ``[near, far]`` metres along z.
-        Returns ``(size, size)`` float32 view-frame z (NaN where nothing), row 0 at +y... i.e. the
-        pixel (u, v) centre is at ``x = (u + 0.5) / size * 2e - e``, ``y = (v + 0.5) / size * 2e - e``.
-        Used for shadow maps (the view looks along a light's direction).
+        Returns ``(size, size)`` float32 view-frame z in metres (NaN where nothing); the centre of
+        pixel (u, v) (column, row) is at view ``x = (u + 0.5) * 2e / size - e``,
+        ``y = (v + 0.5) * 2e / size - e`` with ``e = half_extent``. Used for shadow maps (the view
+        looks along a light's direction).
         """
         self._platform.make_current()
         fbo = self._view_fbo(size)
