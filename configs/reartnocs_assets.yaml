@@ -1,0 +1,35 @@
+# ReArtNOCS on `samert generate` data of the bundled assets (15 models, 5 categories; the *_03 of
+# each category is unseen, from assets/models/index.json, held out through the manifests' split).
+# Data: docs/reartnocs.md; the configs of the jobs are `samert config init` defaults with
+# models.split seen/unseen, seeds 1/11 (train), 2 (val_seen), 3 (test_unseen). Resumable.
+data:
+  train: [out/reartnocs/a_train_syn, out/reartnocs/a_train_ucn]  # 1200 synthetic-desk + 1000 UCN-desk images, seen models
+  val: [out/reartnocs/a_val_seen]             # 100 images, seen models, other scenes
+  unseen_models: [box_03, stapler_03, cutter_03, drawer_03, scissors_03]
+  use_manifest_split: true
+model:
+  num_points: 1024        # M
+  max_parts: 8            # K
+  width: 0.5
+  npoints: [256, 64, 16]
+  radii: [0.1, 0.2, 0.4]
+  nsamples: [32, 32, 32]
+  head_channels: 128
+train:
+  epochs: 18              # ~590 steps an epoch (batch 16, ~0.25 s a step here): max_minutes ends it first
+  lr: 0.001               # Adam (paper)
+  batch_size: 16          # paper
+  seed: 0
+  workers: 2
+  jitter: 0.1
+  min_points: 64
+  shuffle_buffer: 128     # per worker
+  weights: [1, 10, 1, 0.5, 1]
+  lr_decay_epochs: 6      # halve the learning rate every 6 epochs
+  max_steps_per_epoch: 0
+  max_minutes: 42         # the time budget of this run (data + train + eval within the hour)
+  checkpoint_every: 100
+  val_batches: 10
+  threads: 1
+  device: cpu
+out: out/reartnocs/runs/assets
