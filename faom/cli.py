@@ -26,7 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
-from reart_data.errors import InputError, ReartError
+from reart_data.errors import InputError, run_command
 
 log = logging.getLogger("faom")
 
@@ -610,15 +610,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = build_parser()
-    args = ap.parse_args(argv)
-    logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING,
-                        format="%(levelname)s %(name)s: %(message)s")
-    try:
-        return int(args.func(args) or 0)
-    except ReartError as err:
-        print(f"faom: error: {err}", file=sys.stderr)
-        return 2
+    args = build_parser().parse_args(argv)
+    return run_command("faom", args.func, args, verbose=args.verbose)
 
 
 if __name__ == "__main__":

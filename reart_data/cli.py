@@ -12,7 +12,7 @@ import sys
 from collections.abc import Callable
 from pathlib import Path
 
-from .errors import ReartError
+from .errors import run_command
 
 log = logging.getLogger("reart_data")
 
@@ -226,16 +226,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
-    logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING,
-                        format="%(levelname)s %(name)s: %(message)s")
-    try:
-        return int(args.run(args) or 0)
-    except ReartError as e:
-        print(f"reart-data: error: {e}", file=sys.stderr)
-        return 2
-    except KeyboardInterrupt:
-        print("reart-data: interrupted", file=sys.stderr)
-        return 130
+    return run_command("reart-data", args.run, args, verbose=args.verbose)
 
 
 if __name__ == "__main__":

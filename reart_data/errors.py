@@ -20,3 +20,22 @@ class InputError(ReartError):
 
 class RenderSetupError(ReartError):
     """No working OpenGL platform (EGL or OSMesa)."""
+
+
+def run_command(prog: str, run, args, verbose: bool = False, debug: bool = False) -> int:
+    """Run a CLI subcommand ``run(args)`` the way every reart-data command line does: logging to
+    stderr (INFO with ``verbose``, DEBUG with ``debug``), a :class:`ReartError` printed as one
+    line ``<prog>: error: ...`` with exit code 2 (no traceback), Ctrl-C as exit code 130."""
+    import logging
+    import sys
+
+    level = logging.DEBUG if debug else logging.INFO if verbose else logging.WARNING
+    logging.basicConfig(level=level, format="%(levelname)s %(name)s: %(message)s")
+    try:
+        return int(run(args) or 0)
+    except ReartError as e:
+        print(f"{prog}: error: {e}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"{prog}: interrupted", file=sys.stderr)
+        return 130

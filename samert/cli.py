@@ -17,7 +17,7 @@ import sys
 from collections.abc import Callable
 from pathlib import Path
 
-from reart_data.errors import ReartError
+from reart_data.errors import ReartError, run_command
 
 GroupAdder = Callable[[argparse._SubParsersAction], None]
 _GROUPS: list[GroupAdder] = []
@@ -175,18 +175,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = build_parser()
-    args = parser.parse_args(argv)
-    level = logging.DEBUG if getattr(args, "verbose", False) else logging.WARNING
-    logging.basicConfig(level=level, format="%(levelname)s %(name)s: %(message)s")
-    try:
-        return int(args.func(args))
-    except ReartError as e:
-        print(f"samert: error: {e}", file=sys.stderr)
-        return 2
-    except KeyboardInterrupt:
-        print("samert: interrupted", file=sys.stderr)
-        return 130
+    args = build_parser().parse_args(argv)
+    return run_command("samert", args.func, args, debug=getattr(args, "verbose", False))
 
 
 if __name__ == "__main__":
