@@ -14,7 +14,7 @@ import pytest
 
 def _real_root() -> Path | None:
     value = os.environ.get("REART_REAL_DATA", "")
-    return Path(value) if value else None
+    return Path(value).resolve() if value else None   # relative to where pytest runs
 
 
 @pytest.fixture(scope="session")
