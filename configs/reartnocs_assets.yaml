@@ -15,21 +15,24 @@ model:
   radii: [0.1, 0.2, 0.4]
   nsamples: [32, 32, 32]
   head_channels: 128
+  frame: desk             # crops turned into the desk frame (z up along the labels' desk_plane normal)
+  mirror_nocs: true       # handedness-free NOCS loss; the poses resolve the mirror (docs/reartnocs.md)
 train:
-  epochs: 18              # ~590 steps an epoch (batch 16, ~0.25 s a step here): max_minutes ends it first
+  epochs: 24              # ~590 steps an epoch (batch 16, ~0.25 s a step here): max_minutes ends it first
   lr: 0.001               # Adam (paper)
   batch_size: 16          # paper
   seed: 0
-  workers: 2
+  workers: 1              # one loader process keeps up with a step (~210 crops/s)
   jitter: 0.1
   min_points: 64
   shuffle_buffer: 128     # per worker
   weights: [1, 10, 1, 0.5, 1]
+  type_ce: true           # the joint type term adds cross-entropy to 1 - IoU (docs/reartnocs.md)
   lr_decay_epochs: 6      # halve the learning rate every 6 epochs
   max_steps_per_epoch: 0
-  max_minutes: 42         # the time budget of this run (data + train + eval within the hour)
+  max_minutes: 50         # the training budget of this run (within the hour with evaluation)
   checkpoint_every: 100
   val_batches: 10
-  threads: 1
+  threads: 2              # torch threads: the rest of the 2 cores
   device: cpu
-out: out/reartnocs/runs/assets
+out: out/reartnocs/runs/assets_final

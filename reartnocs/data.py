@@ -5,9 +5,13 @@ point cloud of ``M`` points with per-point labels. Frames and units:
 
 - ``xyz`` (M, 3) float32: camera frame (OpenCV: x right, y down, z forward), metres. A pixel
   ``(u, v)`` with depth ``z`` back-projects to ``((u - cx) z / fx, (v - cy) z / fy, z)``.
-- ``feat`` (M, 6) float32: the network input, ``(xyz - center) / radius`` (unitless, inside the
-  unit ball) then ``rgb / 255``. ``center`` (3,) metres is the cloud's centroid, ``radius`` (m) its
-  largest distance from the centroid.
+- ``feat`` (M, 6) float32: the network input, ``R_in_cam (xyz - center) / radius`` (unitless,
+  inside the unit ball) then ``rgb / 255``. ``center`` (3,) metres is the cloud's centroid,
+  ``radius`` (m) its largest distance from the centroid. ``R_in_cam`` (3, 3) (returned as
+  ``R_in``) turns camera directions into the *input frame* (:func:`input_rotation`): the camera
+  frame itself (``frame="camera"``), or the gravity-aligned desk frame (``frame="desk"``: z up
+  along the labels' ``desk_plane`` normal, x the camera's x axis laid onto the desk, y = z x x),
+  so that the network sees every object upright whatever the camera's tilt and roll.
 - ``seg`` (M,) int64: the part label. **0 = background** (desk, other objects, other instances in
   the box); **k = 1..K = the part id of the model**, i.e. the (k-1)-th part in the model's part
   order (``ArticulatedModel.parts``: links with geometry in depth-first tree order, the ``part``
@@ -68,7 +72,8 @@ class CropParams:
 
     ``num_points`` M; ``max_parts`` K; ``jitter`` the box jitter as a fraction of the box size
     (0 = the box as given); ``min_points`` the fewest finite-depth pixels of the instance itself
-    in the box for the instance to be used; ``max_depth_m`` drops farther pixels (0 = keep all).
+    in the box for the instance to be used; ``max_depth_m`` drops farther pixels (0 = keep all);
+    ``frame`` the input frame of ``feat``, ``"camera"`` or ``"desk"`` (:func:`input_rotation`).
     """
 
     num_points: int = 1024
@@ -76,6 +81,35 @@ class CropParams:
     jitter: float = 0.0
     min_points: int = 64
     max_depth_m: float = 0.0
+    frame: str = "camera"
+
+
+INPUT_FRAMES = ("camera", "desk")
+
+
+def input_rotation(labels: dict, frame: str) -> np.ndarray:
+    """``R_in_cam`` (3, 3): camera-frame directions to the network's input frame.
+
+    ``"camera"``: the identity. ``"desk"``: rows are the desk frame's axes in the camera frame:
+    z = the unit normal of ``labels["desk_plane"]`` turned towards the camera (up), x = the
+    camera's x axis projected onto the desk (the camera's y axis when x is almost the normal),
+    y = z x x (right-handed). A sample without a desk plane is refused (ValueError).
+    """
+    if frame == "camera":
+        return np.eye(3)
+    if frame != "desk":
+        raise ValueError(f"unknown input frame {frame!r} (one of {', '.join(INPUT_FRAMES)})")
+    plane = labels.get("desk_plane")
+    if not plane or plane.get("normal") is None:
+        raise ValueError(f"sample {labels.get('key', '?')}: frame 'desk' needs the labels' desk_plane")
+    z = np.asarray(plane["normal"], float)
+    z = z / np.linalg.norm(z)
+    if z[2] > 0:   # the camera looks along +z at the desk: the up normal points back at it
+        z = -z
+    ref = np.array([1.0, 0.0, 0.0]) if abs(z[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+    x = ref - (ref @ z) * z
+    x /= np.linalg.norm(x)
+    return np.stack([x, np.cross(z, x), z])
 
 
 def jitter_box(box: Sequence[float], jitter: float, rng: np.random.Generator, width: int,
@@ -167,6 +201,30 @@ def part_table(inst: dict, max_parts: int) -> PartTable:
     return PartTable(valid, jtype, axis, pivot, parent, R, t, s, extents, names)
 
 
+def mirror_nocs(nocs: np.ndarray) -> np.ndarray:
+    """NPCS points mirrored through the part box's mid-plane ``y = 0.5``: ``(x, 1 - y, z)``."""
+    out = np.array(nocs, dtype=np.result_type(nocs, np.float32))
+    out[..., 1] = 1.0 - out[..., 1]
+    return out
+
+
+def mirror_vectors(v: np.ndarray) -> np.ndarray:
+    """NPCS displacements (polar vectors) mirrored like :func:`mirror_nocs`: ``(x, -y, z)``."""
+    out = np.array(v, dtype=np.result_type(v, np.float32))
+    out[..., 1] = -out[..., 1]
+    return out
+
+
+def mirror_axes(axis: np.ndarray, jtype: np.ndarray | int) -> np.ndarray:
+    """Joint axes mirrored like :func:`mirror_nocs`: a prismatic direction is a polar vector,
+    ``(x, -y, z)``; a revolute axis is a pseudovector (its sign is the sense of rotation, which a
+    mirror reverses), ``(-x, y, -z)``. ``jtype`` per row or one for all (:data:`JOINT_CLASS`)."""
+    out = mirror_vectors(axis)
+    rev = np.broadcast_to(np.asarray(jtype) == 2, out.shape[:-1])
+    out[rev] = -out[rev]
+    return out
+
+
 def axis_displacement(nocs: np.ndarray, pivot: np.ndarray, axis: np.ndarray) -> np.ndarray:
     """(N, 3) vectors from points ``nocs`` to their projections on the line(s) through ``pivot``
     along the unit ``axis``; pivot and axis (3,) or one per point (N, 3). NPCS units."""
@@ -211,11 +269,13 @@ def crop_cloud(sample: Sample, box: Sequence[int], instance_id: int | None, para
     rgb = sample.rgb[V, U].astype(np.float32) / 255.0
     center = xyz.mean(axis=0)
     radius = max(float(np.linalg.norm(xyz - center, axis=1).max()), 1e-6)
+    R_in = input_rotation(sample.labels, params.frame)
     out = {
         "xyz": xyz.astype(np.float32),
-        "feat": np.concatenate([(xyz - center) / radius, rgb], axis=1).astype(np.float32),
+        "feat": np.concatenate([(xyz - center) @ R_in.T / radius, rgb], axis=1).astype(np.float32),
         "center": center.astype(np.float32),
         "radius": np.float32(radius),
+        "R_in": R_in.astype(np.float32),
         "pixels": np.stack([U, V], axis=1).astype(np.int32),
         "box": np.asarray([x0, y0, x1, y1], np.int32),
     }
@@ -345,7 +405,7 @@ class ShardInstances(_Base):
     shard keeping every ``workers``-th sample. Instances pass through a shuffle buffer of
     ``buffer`` items seeded by ``(seed, epoch, worker)``, which mixes samples across shards; the
     box jitter and point choice use the same generator. Items are dicts of tensors
-    (:data:`TENSOR_KEYS`) plus ``key`` (sample key), ``instance_id`` and ``model_id``.
+    (:data:`TENSOR_KEYS`) plus ``key`` (sample key), ``instance_id``, ``model_id`` and ``category``.
     """
 
     def __init__(self, shards: Sequence[str | Path], params: CropParams, seed: int = 0, buffer: int = 256,
@@ -395,6 +455,7 @@ class ShardInstances(_Base):
             d["key"] = sample.key
             d["instance_id"] = int(inst["id"])
             d["model_id"] = inst.get("model_id", "")
+            d["category"] = inst.get("category", "")
             return d
 
         for sample in self._samples(worker, workers, rng):

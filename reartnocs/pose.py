@@ -33,6 +33,8 @@ import numpy as np
 from scipy.optimize import least_squares
 from scipy.spatial.transform import Rotation
 
+from .data import mirror_axes, mirror_nocs, mirror_vectors
+
 log = logging.getLogger(__name__)
 
 
@@ -261,11 +263,27 @@ class PartEstimate:
     pivot_nocs: np.ndarray | None = None   # voted point on a revolute axis, the part's NPCS
 
 
+def _ransac_parts(xyz: np.ndarray, seg: np.ndarray, nocs: np.ndarray, min_points: int,
+                  rng: np.random.Generator, threshold_frac: float) -> dict[int, tuple[Similarity, np.ndarray]]:
+    """Per part label k > 0 with enough points: :func:`ransac_similarity` of its NOCS to its points."""
+    out = {}
+    for k in np.unique(seg):
+        k = int(k)
+        m = seg == k
+        if k == 0 or m.sum() < max(min_points, 4):
+            continue
+        try:
+            out[k] = ransac_similarity(nocs[m], xyz[m], rng=rng, threshold_frac=threshold_frac)
+        except ValueError:
+            continue
+    return out
+
+
 def estimate_parts(xyz: np.ndarray, seg: np.ndarray, nocs: np.ndarray, jtype_prob: np.ndarray | None = None,
                    axis: np.ndarray | None = None, loc: np.ndarray | None = None,
                    parents: dict[int, int] | None = None, min_points: int = 16, refine: bool = True,
                    weight: float = 10.0, rng: np.random.Generator | int | None = 0,
-                   threshold_frac: float = 0.05) -> dict[int, PartEstimate]:
+                   threshold_frac: float = 0.05, mirror: bool = False) -> dict[int, PartEstimate]:
     """Part poses and joints of one instance from per-point predictions (or labels).
 
     ``xyz`` (M, 3) camera points (metres); ``seg`` (M,) part labels (0 background); ``nocs`` (M, 3)
@@ -276,27 +294,32 @@ def estimate_parts(xyz: np.ndarray, seg: np.ndarray, nocs: np.ndarray, jtype_pro
     per-point axes (the paper's equation), the location by voting (mean of ``nocs + loc``).
     ``parents`` (child -> parent part) gives the kinematic tree; without it the tree is guessed
     (:func:`guess_parents`). Then :func:`refine_checked` (when ``refine``). A part's ``score`` is
-    its RANSAC inlier share.
+    its RANSAC inlier share. ``mirror``: the NOCS may be the instance's mirror image (a network
+    trained with the handedness-free loss, :mod:`reartnocs.loss`): the instance is fitted as given
+    and mirrored (:func:`reartnocs.data.mirror_nocs`; axes and votes with it) and the variant with
+    more RANSAC inliers over all its parts is kept (a proper rotation fits only the true handedness).
     """
     rng = np.random.default_rng(rng)
+    ransac = _ransac_parts(xyz, seg, nocs, min_points, rng, threshold_frac)
+    mirrored = False
+    if mirror:
+        flipped = _ransac_parts(xyz, seg, mirror_nocs(nocs), min_points, rng, threshold_frac)
+        if sum(int(i.sum()) for _, i in flipped.values()) > sum(int(i.sum()) for _, i in ransac.values()):
+            ransac, nocs, mirrored = flipped, mirror_nocs(nocs), True
+            loc = None if loc is None else mirror_vectors(loc)
     fits: dict[int, PartFit] = {}
     est: dict[int, PartEstimate] = {}
     u_nocs: dict[int, np.ndarray] = {}
-    for k in np.unique(seg):
-        k = int(k)
+    for k, (pose, inl) in ransac.items():
         m = seg == k
-        if k == 0 or m.sum() < max(min_points, 4):
-            continue
-        try:
-            pose, inl = ransac_similarity(nocs[m], xyz[m], rng=rng, threshold_frac=threshold_frac)
-        except ValueError:
-            continue
         fits[k] = PartFit(nocs[m][inl], xyz[m][inl], pose)
         e = PartEstimate(pose, int(m.sum()), int(inl.sum()), score=float(inl.mean()))
         if jtype_prob is not None:
             e.jtype = int(np.argmax(jtype_prob[m].mean(0)))
         if axis is not None and e.jtype > 0:
             u = axis[m].mean(0)
+            if mirrored:
+                u = mirror_axes(u, e.jtype)
             if np.linalg.norm(u) > 1e-6:
                 u_nocs[k] = u / np.linalg.norm(u)
         if loc is not None and e.jtype == 2 and k in u_nocs:

@@ -9,7 +9,8 @@ Config (YAML, ``docs/reartnocs.md`` has a commented example; unknown keys are re
       val: [data/toy_val]           # optional: loss on it after every epoch
       unseen_models: []             # model ids never trained on (added to the manifests' unseen split)
       use_manifest_split: true      # also hold out the ``split.unseen`` models of the train manifests
-    model: {num_points: 1024, max_parts: 8, width: 0.5, npoints: [256, 64, 16], ...}
+    model: {num_points: 1024, max_parts: 8, width: 0.5, npoints: [256, 64, 16], ..., frame: desk,
+            mirror_nocs: true}      # the input frame and the handedness-free NOCS (docs/reartnocs.md)
     train: {epochs: 10, lr: 0.001, batch_size: 16, seed: 0, workers: 2, jitter: 0.1, ...}
     out: runs/toy                   # checkpoints (last.pt), history.jsonl
 
@@ -26,7 +27,7 @@ import json
 import logging
 import math
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -36,9 +37,20 @@ import yaml
 from torch.utils.data import DataLoader
 
 from reart_data.errors import InputError
+from reart_data.evaluate import EvalSettings, evaluate, save_predictions
 from reart_data.io import atomic_path, atomic_write_text
+from reart_data.labels import round_floats
 
-from .data import JOINT_CLASSES, CropParams, ShardInstances, dataset_shards, eval_instances, manifest_split
+from .data import (
+    INPUT_FRAMES,
+    JOINT_CLASSES,
+    CropParams,
+    ShardInstances,
+    dataset_shards,
+    eval_instances,
+    manifest_split,
+    mirror_nocs,
+)
 from .loss import PAPER_WEIGHTS, reart_loss
 from .model import ModelConfig, ReArtNOCS, per_class, split_joint
 from .pose import Similarity, estimate_parts, pose_errors
@@ -46,6 +58,11 @@ from .pose import Similarity, estimate_parts, pose_errors
 log = logging.getLogger(__name__)
 
 CKPT_FORMAT = "reartnocs/checkpoint/1"
+
+
+# A category whose validation instances took the mirrored labels less often than this has learned
+# its handedness (it is not mirror-symmetric): its poses are fitted as predicted, never mirrored.
+MIRROR_RATE_MIN = 0.1
 
 
 @dataclass
@@ -65,6 +82,8 @@ class NetConfig:
     radii: list[float] = field(default_factory=lambda: [0.1, 0.2, 0.4])
     nsamples: list[int] = field(default_factory=lambda: [32, 32, 32])
     head_channels: int = 128
+    frame: str = "desk"      # input frame of the crops: "desk" (gravity-aligned) or "camera"
+    mirror_nocs: bool = True  # handedness-free NOCS loss; poses resolve the mirror (reartnocs.loss)
 
 
 @dataclass
@@ -78,6 +97,7 @@ class TrainConfig:
     min_points: int = 64
     shuffle_buffer: int = 256
     weights: list[float] = field(default_factory=lambda: list(PAPER_WEIGHTS))
+    type_ce: bool = True              # the joint type term adds cross-entropy to 1 - IoU (reartnocs.loss)
     lr_decay_epochs: int = 0          # halve the learning rate every this many epochs (0 = never)
     max_steps_per_epoch: int = 0      # 0 = the whole epoch
     max_minutes: float = 0.0          # stop (with a checkpoint) after this long; 0 = no limit
@@ -105,7 +125,8 @@ class Config:
 
     def crop(self, jitter: float | None = None) -> CropParams:
         return CropParams(self.model.num_points, self.model.max_parts,
-                          self.train.jitter if jitter is None else jitter, self.train.min_points)
+                          self.train.jitter if jitter is None else jitter, self.train.min_points,
+                          frame=self.model.frame)
 
 
 def _build(cls, data: dict, where: str, path: Path):
@@ -152,6 +173,8 @@ def load_config(path: str | Path) -> Config:
     cfg = _build(Config, data, "", path)
     if not cfg.data.train:
         raise InputError("'data.train' lists no dataset", path)
+    if cfg.model.frame not in INPUT_FRAMES:
+        raise InputError(f"'model.frame' must be one of {', '.join(INPUT_FRAMES)}", path)
     if len(cfg.train.weights) != 5:
         raise InputError("'train.weights' needs 5 numbers (seg, nocs, loc, axis, type)", path)
     return cfg
@@ -208,23 +231,33 @@ def _loader(ds: ShardInstances, cfg: Config) -> DataLoader:
 
 @torch.no_grad()
 def validation_loss(model: ReArtNOCS, cfg: Config, device: torch.device, max_batches: int = 50) -> dict:
-    """Mean loss terms over (at most ``max_batches`` batches of) ``data.val``, no jitter."""
+    """Mean loss terms over (at most ``max_batches`` batches of) ``data.val``, no jitter; with
+    ``model.mirror_nocs`` also ``mirror_rate``: per category, the share of instances whose
+    mirrored labels were nearer the prediction (:data:`MIRROR_RATE_MIN`)."""
     ds = ShardInstances(dataset_shards(cfg.data.val), cfg.crop(jitter=0.0), seed=cfg.train.seed,
                         shuffle=False)
     model.eval()
     sums: dict[str, float] = {}
+    flips: dict[str, list[int]] = {}
     n = 0
     for i, batch in enumerate(DataLoader(ds, batch_size=cfg.train.batch_size, num_workers=0)):
         if i >= max_batches:
             break
         batch = _batch_to(batch, device)
-        total, terms = reart_loss(model(batch["feat"]), batch, tuple(cfg.train.weights))
+        info: dict = {}
+        total, terms = reart_loss(model(batch["feat"]), batch, tuple(cfg.train.weights), cfg.model.mirror_nocs,
+                                  info, cfg.train.type_ce)
         terms["total"] = float(total)
         for k, v in terms.items():
             sums[k] = sums.get(k, 0.0) + v
+        for cat, f in zip(batch["category"], info.get("flip", []), strict=False):
+            flips.setdefault(cat, []).append(int(f))
         n += 1
     model.train()
-    return {k: v / max(n, 1) for k, v in sums.items()}
+    out: dict = {k: v / max(n, 1) for k, v in sums.items()}
+    if cfg.model.mirror_nocs:
+        out["mirror_rate"] = {c: round(float(np.mean(f)), 4) for c, f in sorted(flips.items())}
+    return out
 
 
 def train(cfg: Config, resume: bool = True, progress: bool = True) -> dict:
@@ -249,7 +282,8 @@ def train(cfg: Config, resume: bool = True, progress: bool = True) -> dict:
     last = out / "last.pt"
     if resume and last.is_file():
         old = load_checkpoint(last)
-        if old["model_config"] != state["model_config"]:
+        if old["model_config"] != state["model_config"] or old["crop"] != state["crop"] or \
+                old["config"]["model"] != state["config"]["model"]:
             raise InputError("the checkpoint's model differs from the config's: use another 'out' or "
                              "--restart", last)
         model.load_state_dict(old["model"])
@@ -290,7 +324,8 @@ def train(cfg: Config, resume: bool = True, progress: bool = True) -> dict:
             if t.max_steps_per_epoch and i >= t.max_steps_per_epoch:
                 break
             batch = _batch_to(batch, device)
-            total, terms = reart_loss(model(batch["feat"]), batch, tuple(t.weights))
+            total, terms = reart_loss(model(batch["feat"]), batch, tuple(t.weights), cfg.model.mirror_nocs,
+                                      type_ce=t.type_ce)
             opt.zero_grad(set_to_none=True)
             total.backward()
             opt.step()
@@ -317,6 +352,8 @@ def train(cfg: Config, resume: bool = True, progress: bool = True) -> dict:
                "train": {k: v / max(n, 1) for k, v in sums.items()}}
         if cfg.data.val:
             row["val"] = validation_loss(model, cfg, device, t.val_batches)
+            if "mirror_rate" in row["val"]:
+                state["mirror_rate"] = row["val"]["mirror_rate"]
         state["history"].append(row)
         state["epoch"], state["step"] = epoch + 1, 0
         checkpoint()
@@ -346,14 +383,15 @@ def predict_clouds(model: ReArtNOCS, clouds: Sequence[dict]) -> list[dict[str, n
 
 
 def instance_prediction(inst: dict, cloud: dict, pred: dict, refine: bool = True, score: float = 1.0,
-                        rng: np.random.Generator | int | None = 0) -> dict:
+                        rng: np.random.Generator | int | None = 0, mirror: bool = False) -> dict:
     """One instance in the prediction format of ``reart_data.evaluate`` (poses in the camera frame,
     metres): parts with ``part_id``, ``nocs_pose``, ``nocs_extents`` (from the inlier NOCS
     points), ``score`` (instance score x inlier share x mean class confidence); joints with
-    ``child``, ``type``, ``axis``, ``origin``."""
+    ``child``, ``type``, ``axis``, ``origin``. ``mirror``: the network's NOCS is handedness-free
+    (``model.mirror_nocs``)."""
     est = estimate_parts(cloud["xyz"].astype(float), pred["seg"], pred["nocs"].astype(float),
                          pred["jtype_prob"], pred["axis"].astype(float), pred["loc"].astype(float),
-                         refine=refine, rng=rng)
+                         refine=refine, rng=rng, mirror=mirror)
     parts, joints = [], []
     for k, e in sorted(est.items()):
         m = pred["seg"] == k
@@ -378,6 +416,8 @@ class _EvalAccumulator:
     """Predictions and simple per-part errors of one dataset."""
 
     refine: bool = True
+    mirror: bool = False
+    mirror_categories: set[str] | None = None   # None: every category may be mirrored
     preds: dict = field(default_factory=dict)
     rows: list = field(default_factory=list)
     seg_ok: int = 0
@@ -385,17 +425,22 @@ class _EvalAccumulator:
     nocs_err: list = field(default_factory=list)
     count: int = 0
 
-    def add(self, model: ReArtNOCS, items: list[tuple]) -> None:
-        """Predict a batch of ``(sample, instance, cloud)`` and record their errors."""
-        outs = predict_clouds(model, [c for _, _, c in items])
+    def add(self, predict: Callable[[list[dict]], list[dict]], items: list[tuple]) -> None:
+        """Predict a batch of ``(sample, instance, cloud)`` with ``predict`` (clouds -> per-point
+        outputs, :func:`predict_clouds`) and record their errors."""
+        outs = predict([c for _, _, c in items])
         for (sample, inst, cloud), p in zip(items, outs, strict=True):
             self.count += 1
             self.seg_ok += int((p["seg"] == cloud["seg"]).sum())
             self.seg_n += len(cloud["seg"])
             ok = (cloud["seg"] > 0) & (p["seg"] == cloud["seg"])
             if ok.any():
-                self.nocs_err.extend(np.linalg.norm(p["nocs"][ok] - cloud["nocs"][ok], axis=1).tolist())
-            pi = instance_prediction(inst, cloud, p, refine=self.refine)
+                errs = [np.linalg.norm(p["nocs"][ok] - cloud["nocs"][ok], axis=1)]
+                if self.mirror:  # the nearer of the labels and their mirror image, as in the loss
+                    errs.append(np.linalg.norm(p["nocs"][ok] - mirror_nocs(cloud["nocs"][ok]), axis=1))
+                self.nocs_err.extend(min(errs, key=np.mean).tolist())
+            mirror = self.mirror and (self.mirror_categories is None or inst.get("category") in self.mirror_categories)
+            pi = instance_prediction(inst, cloud, p, refine=self.refine, mirror=mirror)
             self.preds.setdefault(sample.key, []).append(pi)
             by_id = {q["part_id"]: q for q in pi["parts"]}
             jt = {j["child"]: j for j in pi["joints"]}
@@ -422,25 +467,65 @@ class _EvalAccumulator:
         return out
 
 
-def evaluate_checkpoint(ckpt: str | Path, data: Sequence[str | Path], out: str | Path | None = None,
+def mirror_rates(state: dict, model: ReArtNOCS) -> dict[str, float] | None:
+    """Per category, the share of validation instances the handedness-free network answered
+    mirrored (:func:`validation_loss`): the checkpoint's, or measured now on its config's
+    ``data.val`` when that is at hand; None when neither is."""
+    if state.get("mirror_rate"):
+        return dict(state["mirror_rate"])
+    cfg = _build(Config, state["config"], "", Path("checkpoint config"))
+    if not cfg.data.val or not all(Path(p).exists() for p in cfg.data.val):
+        log.warning("the checkpoint has no mirror rates and its validation data is not at hand: "
+                    "every category's poses are tried mirrored")
+        return None
+    val = validation_loss(model, cfg, torch.device("cpu"), cfg.train.val_batches)
+    model.eval()
+    return val.get("mirror_rate")
+
+
+def oracle_outputs(clouds: Sequence[dict]) -> list[dict[str, np.ndarray]]:
+    """The labels of labelled clouds in the form of :func:`predict_clouds` (segmentation, NOCS,
+    joint type, axis and votes as given, confidence 1): the oracle that bounds what poses from
+    a perfect network can score."""
+    return [{"seg": c["seg"], "seg_prob": np.ones(len(c["seg"]), np.float32), "nocs": c["nocs"],
+             "jtype_prob": np.eye(3, dtype=np.float32)[c["jtype"]], "axis": c["axis"], "loc": c["loc"]}
+            for c in clouds]
+
+
+def evaluate_checkpoint(ckpt: str | Path | None, data: Sequence[str | Path], out: str | Path | None = None,
                         jitter: float = 0.0, refine: bool = True, limit: int = 0, batch_size: int = 16,
                         models: set[str] | None = None, exclude: set[str] | None = None,
-                        progress: bool = True, seed: int = 0) -> dict:
+                        progress: bool = True, seed: int = 0, crop: CropParams | None = None) -> dict:
     """Predict every labelled instance of ``data`` (ground-truth boxes, jittered by ``jitter``),
     recover part poses, and score them: simple per-part errors here (median rotation error in
     degrees, translation error of the part centre in cm, accuracy at 5 deg 5 cm / 10 deg 10 cm,
     segmentation accuracy, NOCS error in NPCS units) and the paper's AP table from
     ``reart_data.evaluate`` per dataset folder. With ``out``, writes ``predictions_NAME.jsonl`` per
-    dataset and ``report.json`` there."""
+    dataset and ``report.json`` there. ``ckpt`` None: the oracle (:func:`oracle_outputs`) on crops
+    made with ``crop`` (default :class:`CropParams`)."""
     from tqdm import tqdm
 
-    state = load_checkpoint(ckpt)
-    model = model_from_checkpoint(state)
-    crop = CropParams(**{**state["crop"], "jitter": jitter})
+    mirror_cats = None
+    if ckpt is None:
+        predict, mirror, epoch = oracle_outputs, False, None
+        crop = dataclasses.replace(crop or CropParams(), jitter=jitter)
+    else:
+        state = load_checkpoint(ckpt)
+        model = model_from_checkpoint(state)
+        predict = lambda clouds: predict_clouds(model, clouds)  # noqa: E731
+        mirror, epoch = bool(state["config"]["model"].get("mirror_nocs", False)), state["epoch"]
+        crop = CropParams(**{**state["crop"], "jitter": jitter})
+        if mirror:
+            rates = mirror_rates(state, model)
+            if rates is not None:
+                mirror_cats = {c for c, r in rates.items() if r >= MIRROR_RATE_MIN}
+                log.info("mirror-symmetric categories (share of mirrored validation instances): %s",
+                         ", ".join(f"{c} {r:.2f}" for c, r in sorted(rates.items())))
     outdir = Path(out) if out else None
-    report: dict = {"checkpoint": str(ckpt), "epoch": state["epoch"], "datasets": {}}
+    report: dict = {"checkpoint": "oracle" if ckpt is None else str(ckpt), "epoch": epoch, "datasets": {},
+                    "mirror_categories": None if mirror_cats is None else sorted(mirror_cats)}
     for folder in data:
-        acc = _EvalAccumulator(refine=refine)
+        acc = _EvalAccumulator(refine=refine, mirror=mirror, mirror_categories=mirror_cats)
         batch: list[tuple] = []
         it = tqdm(eval_instances([folder], crop, seed=seed, models=models, exclude=exclude),
                   desc=f"eval {Path(folder).name}", unit="inst", disable=not progress)
@@ -449,25 +534,18 @@ def evaluate_checkpoint(ckpt: str | Path, data: Sequence[str | Path], out: str |
                 break
             batch.append(item)
             if len(batch) == batch_size:
-                acc.add(model, batch)
+                acc.add(predict, batch)
                 batch = []
         if batch:
-            acc.add(model, batch)
+            acc.add(predict, batch)
         entry: dict = {"simple": acc.summary()}
-        try:
-            from reart_data.evaluate import EvalSettings, evaluate, save_predictions
-        except ImportError:  # pragma: no cover - reart_data.evaluate not there yet
-            log.warning("reart_data.evaluate is not available: simple errors only")
-        else:
-            if outdir is not None:
-                save_predictions(outdir / f"predictions_{Path(folder).name}.jsonl", acc.preds)
-            res = evaluate(acc.preds, folder, EvalSettings(only_predicted=bool(limit)))
-            entry["paper"] = res.to_dict()
-            entry["table"] = res.table()
+        if outdir is not None:
+            save_predictions(outdir / f"predictions_{Path(folder).name}.jsonl", acc.preds)
+        res = evaluate(acc.preds, folder, EvalSettings(only_predicted=bool(limit)))
+        entry["paper"] = res.to_dict()
+        entry["table"] = res.table()
         report["datasets"][str(folder)] = entry
     if outdir is not None:
-        from reart_data.labels import round_floats
-
         atomic_write_text(outdir / "report.json", json.dumps(round_floats(report, 4), indent=1) + "\n")
     return report
 

@@ -98,6 +98,35 @@ def test_crop_labels_are_consistent_with_the_poses(toy):
     assert n_rev > 0 and n_pri > 0
 
 
+def test_desk_frame_puts_the_desk_flat_and_the_objects_upright(toy):
+    """frame="desk": the input cloud is the camera cloud turned so that the labels' desk plane is
+    z = const (up = +z) and every upright model's z axis is +z; frame="camera" leaves it as is."""
+    from reartnocs.data import input_rotation
+
+    n_desk = 0
+    for params in (CropParams(num_points=2048, frame="desk"), CropParams(num_points=2048)):
+        for sample, inst, c in eval_instances([toy], params):
+            R = c["R_in"].astype(float)
+            assert np.allclose(R @ R.T, np.eye(3), atol=1e-6) and np.linalg.det(R) > 0.999
+            p = (c["xyz"] - c["center"]) @ R.T / c["radius"]
+            assert np.abs(p - c["feat"][:, :3]).max() < 1e-5
+            if params.frame == "camera":
+                assert np.allclose(R, np.eye(3))
+                continue
+            n = np.asarray(sample.labels["desk_plane"]["normal"])
+            assert np.allclose(R[2], n / np.linalg.norm(n), atol=1e-6)       # up = the desk normal
+            ex = np.array([1.0, 0.0, 0.0]) - n[0] * n / (n @ n)
+            assert np.allclose(R[0], ex / np.linalg.norm(ex), atol=1e-6)     # x = camera x on the desk
+            up = R @ np.asarray(inst["T_cam_model"])[:3, 2]                  # the model's z, upright
+            assert np.degrees(np.arccos(np.clip(up[2], -1, 1))) < 10.0
+            n_desk += 1
+    assert n_desk > 0
+    flipped = {"desk_plane": {"normal": [0.0, 0.6, 0.8], "offset": -1.0}}  # normal given pointing down
+    assert np.allclose(input_rotation(flipped, "desk")[2], [0.0, -0.6, -0.8])
+    with pytest.raises(ValueError, match="desk_plane"):
+        input_rotation({"key": "x"}, "desk")
+
+
 @pytest.mark.filterwarnings("ignore:This DataLoader will create")
 def test_shard_dataset_workers_see_every_instance_once_and_shuffle(toy):
     from torch.utils.data import DataLoader
@@ -204,6 +233,56 @@ def test_shapes_and_the_loss_decreases_on_a_tiny_batch(toy):
     assert losses[-1] < 0.85 * losses[0], losses
 
 
+def test_mirror_loss_accepts_the_mirror_image_of_an_instance_and_nothing_else(toy):
+    """mirror=True: a prediction equal to the mirrored labels (NPCS y -> 1 - y, axes and votes
+    y -> -y) costs nothing; one mirrored in x still costs; mirror=False charges the mirror."""
+    from reartnocs.data import mirror_axes, mirror_nocs, mirror_vectors
+    from reartnocs.loss import reart_loss
+
+    items = [c for _, _, c in eval_instances([toy], CropParams(num_points=256))][:4]
+    batch = {k: torch.from_numpy(np.stack([c[k] for c in items])) for k in ("seg", "nocs", "jtype", "axis", "loc")}
+    K1 = 9
+
+    def out_for(nocs: np.ndarray, loc: np.ndarray, axis: np.ndarray) -> dict:
+        rep = lambda a: torch.from_numpy(a).permute(0, 2, 1).repeat(1, K1, 1)  # noqa: E731  every class
+        seg = torch.nn.functional.one_hot(batch["seg"], K1).permute(0, 2, 1).float() * 50
+        return {"seg": seg, "nocs": rep(nocs), "joint": torch.cat([rep(loc), rep(axis)], 1),
+                "jtype": torch.nn.functional.one_hot(batch["jtype"], 3).permute(0, 2, 1).float() * 50}
+
+    n, lo, ax = (batch[k].numpy() for k in ("nocs", "loc", "axis"))
+    mirrored = out_for(mirror_nocs(n), mirror_vectors(lo), mirror_axes(ax, batch["jtype"].numpy()))
+    _, t = reart_loss(mirrored, batch, mirror=True)
+    assert t["nocs"] < 1e-6 and t["loc"] < 1e-6 and t["axis"] < 1e-6, t
+    _, t = reart_loss(out_for(n, lo, ax), batch, mirror=True)
+    assert t["nocs"] < 1e-6 and t["loc"] < 1e-6, t
+    _, t = reart_loss(mirrored, batch, mirror=False)
+    assert t["nocs"] > 0.05, t
+    xm = n.copy()
+    xm[..., 0] = 1 - xm[..., 0]
+    _, t = reart_loss(out_for(xm, lo, ax), batch, mirror=True)
+    assert t["nocs"] > 0.05, t
+
+
+def test_type_cross_entropy_keeps_a_gradient_where_the_soft_iou_has_none():
+    """A joint type predicted wrong with a saturated softmax: the paper's 1 - IoU term is 1 with a
+    vanishing gradient on the logits; ``type_ce`` adds a term whose gradient is ~1."""
+    from reartnocs.loss import reart_loss
+
+    B, M, K1 = 1, 8, 9
+    batch = {"seg": torch.ones(B, M, dtype=torch.long), "nocs": torch.zeros(B, M, 3), "loc": torch.zeros(B, M, 3),
+             "axis": torch.zeros(B, M, 3), "jtype": torch.ones(B, M, dtype=torch.long)}   # prismatic
+    grads = {}
+    for ce in (False, True):
+        jt = torch.tensor([30.0, -30.0, -30.0]).view(1, 3, 1).repeat(B, 1, M).requires_grad_()  # sure: fixed
+        out = {"seg": torch.zeros(B, K1, M), "nocs": torch.zeros(B, 3 * K1, M), "joint": torch.zeros(B, 6 * K1, M),
+               "jtype": jt}
+        total, terms = reart_loss(out, batch, weights=(0, 0, 0, 0, 1), type_ce=ce)
+        total.backward()
+        grads[ce] = float(jt.grad.abs().max())
+        assert terms["type"] == pytest.approx(61.0 if ce else 1.0, rel=1e-3)
+    assert grads[False] < 1e-20 < 0.1 < grads[True]
+
+
 # ----------------------------------------------------------------------------------------- poses
 
 
@@ -222,15 +301,22 @@ def test_umeyama_and_ransac_recover_a_similarity():
     assert r < 1e-4 and t < 1e-9 and inl[60:].all() and inl[:60].mean() < 0.1
 
 
-def test_pose_from_ground_truth_nocs_recovers_every_part(toy):
-    """GT segmentation + GT NOCS + rendered depth (sensor model off): every part within 1 deg / 5 mm."""
+@pytest.mark.parametrize("mirrored", [False, True])
+def test_pose_from_ground_truth_nocs_recovers_every_part(toy, mirrored):
+    """GT segmentation + GT NOCS + rendered depth (sensor model off): every part within 1 deg / 5 mm;
+    also from the mirror image of the labels with ``mirror=True`` (the handedness-free network)."""
+    from reartnocs.data import mirror_axes, mirror_nocs, mirror_vectors
+
     worst_r = worst_t = 0.0
     n = 0
     for _, inst, c in eval_instances([toy], CropParams(num_points=4096)):
         parents = {k: int(p) for k, p in enumerate(c["part_parent"]) if p}
         jprob = np.eye(3)[c["jtype"]]
-        est = estimate_parts(c["xyz"].astype(float), c["seg"], c["nocs"].astype(float), jprob,
-                             c["axis"].astype(float), c["loc"].astype(float), parents=parents)
+        nocs, axis, loc = (c[k].astype(float) for k in ("nocs", "axis", "loc"))
+        if mirrored:
+            nocs, axis, loc = mirror_nocs(nocs), mirror_axes(axis, c["jtype"]), mirror_vectors(loc)
+        est = estimate_parts(c["xyz"].astype(float), c["seg"], nocs, jprob, axis, loc, parents=parents,
+                             mirror=mirrored)
         visible = [int(k) for k in np.unique(c["seg"]) if k > 0 and (c["seg"] == k).sum() >= 16]
         assert set(visible) <= set(est)
         for k in visible:
@@ -296,20 +382,20 @@ def test_kinematic_refinement_improves_a_perturbed_start(toy):
     assert np.mean(viol_kin) < 0.1 * np.mean(viol_start)
 
 
-def test_oracle_predictions_score_every_found_part_in_reart_data_evaluate(toy):
-    """Labels in place of the network's outputs, through the whole inference path (RANSAC, guessed
-    kinematic tree, checked refinement, prediction format) into ``reart_data.evaluate``: every
-    part found is within 5 deg / 5 cm, so AP equals the share of parts found."""
-    pytest.importorskip("reart_data.evaluate")
+def test_oracle_predictions_score_every_found_part_in_reart_data_evaluate(toy, tmp_path):
+    """Labels in place of the network's outputs (``reartnocs oracle``), through the whole inference
+    path (RANSAC, guessed kinematic tree, checked refinement, prediction format) into
+    ``reart_data.evaluate``: every part found is within 5 deg / 5 cm, so AP equals the share of
+    parts found."""
     from reart_data.evaluate import evaluate
-    from reartnocs.train import instance_prediction
+    from reartnocs.cli import main
 
-    preds: dict = {}
-    for sample, inst, c in eval_instances([toy], CropParams(num_points=1024)):
-        p = {"seg": c["seg"], "seg_prob": np.ones(len(c["seg"])), "nocs": c["nocs"],
-             "jtype_prob": np.eye(3)[c["jtype"]], "axis": c["axis"], "loc": c["loc"]}
-        preds.setdefault(sample.key, []).append(instance_prediction(inst, c, p))
-    res = evaluate(preds, toy)
+    assert main(["-q", "oracle", str(toy), "--out", str(tmp_path)]) == 0
+    res = evaluate(tmp_path / f"predictions_{toy.name}.jsonl", toy)
+    report = json.loads((tmp_path / "report.json").read_text())
+    assert report["checkpoint"] == "oracle"
+    assert report["datasets"][str(toy)]["paper"]["mean"]["AP_5deg5cm"] == pytest.approx(
+        res.mean["AP_5deg5cm"], abs=1e-3)
     assert "box" in res.metrics
     for cat, m in res.metrics.items():
         n = res.counts[cat]
@@ -352,6 +438,12 @@ def test_train_resume_and_eval_end_to_end(toy, tmp_path, capsys):
     assert state["unseen_models"] == ["laptop_10040"]      # the manifest's unseen split is held out
     assert not list((tmp_path / "run").glob(".*part*"))    # no temporary files left
     assert "val" in state["history"][-1]
+    # the handedness-free NOCS (default): per category, the share of validation instances mirrored
+    from reart_data.shards import iter_labels
+
+    cats = {i["category"] for _, doc in iter_labels(toy) for i in doc["instances"]}
+    rates = state["mirror_rate"]
+    assert rates and set(rates) <= cats and all(0.0 <= r <= 1.0 for r in rates.values()), (rates, cats)
     assert main(["-q", "train", str(path), "--epochs", "2"]) == 0      # resumes: one more epoch
     state = load_checkpoint(tmp_path / "run" / "last.pt")
     assert state["epoch"] == 2 and state["global_step"] == 4 and len(state["history"]) == 2
@@ -362,6 +454,7 @@ def test_train_resume_and_eval_end_to_end(toy, tmp_path, capsys):
     report = json.loads((tmp_path / "ev" / "report.json").read_text())
     entry = report["datasets"][str(toy)]
     assert entry["simple"]["instances"] == 3 and "simple:" in printed
+    assert report["mirror_categories"] == sorted(c for c, r in state["mirror_rate"].items() if r >= 0.1)
     if importlib.util.find_spec("reart_data.evaluate") is not None:   # the paper's metrics (AP)
         assert "Rotation Error" in printed and "paper" in entry
         assert (tmp_path / "ev" / f"predictions_{toy.name}.jsonl").is_file()
@@ -374,9 +467,23 @@ def test_shipped_configs_load():
     from pathlib import Path
 
     from reartnocs.train import load_config
+    from samert.config import load_config as load_job
 
     root = Path(__file__).resolve().parents[1] / "configs"
-    for name in ("reartnocs_toy.yaml", "reartnocs_full.yaml"):
+    for name in ("reartnocs_toy.yaml", "reartnocs_assets.yaml"):
         cfg = load_config(root / name)
         assert cfg.train.weights == [1, 10, 1, 0.5, 1] and cfg.model.max_parts == 8
-        assert set(cfg.data.unseen_models) == {"laptop_10040", "eyeglasses_101287"}
+        if name == "reartnocs_assets.yaml":
+            assert cfg.model.frame == "desk" and cfg.model.mirror_nocs and cfg.train.max_minutes <= 60
+            assert set(cfg.data.unseen_models) == {f"{c}_03" for c in ("box", "stapler", "cutter", "drawer",
+                                                                      "scissors")}
+        else:
+            assert set(cfg.data.unseen_models) == {"laptop_10040", "eyeglasses_101287"}
+    # the generation jobs of the assets run's data: seen models for training, unseen for the test
+    jobs = {p.stem: load_job(p) for p in sorted((root / "reartnocs_data").glob("*.yaml"))}
+    assert set(jobs) == {"train_syn", "train_ucn", "val_seen", "test_unseen"}
+    assert [jobs[k].models.split for k in ("train_syn", "train_ucn", "val_seen", "test_unseen")] == \
+        ["seen", "seen", "seen", "unseen"]
+    assert len({j.seed for j in jobs.values()}) == 4
+    assert all(Path(j.models.library).resolve() == (root.parent / "assets" / "models").resolve()
+               for j in jobs.values())
