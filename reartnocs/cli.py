@@ -13,12 +13,9 @@ from __future__ import annotations
 
 import argparse
 import json
-import logging
 from collections.abc import Sequence
 
 from reart_data.errors import run_command
-
-log = logging.getLogger("reartnocs")
 
 
 def _train(args: argparse.Namespace) -> int:
