@@ -1,7 +1,7 @@
 # ReArtNOCS on `samert generate` data of the bundled assets (15 models, 5 categories; the *_03 of
 # each category is unseen, from assets/models/index.json, held out through the manifests' split).
-# Data: docs/reartnocs.md; the configs of the jobs are `samert config init` defaults with
-# models.split seen/unseen, seeds 1/11 (train), 2 (val_seen), 3 (test_unseen). Resumable.
+# Data: the samert jobs in configs/reartnocs_data/ (docs/reartnocs.md, "Commands"). A 50-minute CPU
+# run (2 cores); resumable. Results: docs/reartnocs.md, "The runs on the bundled assets".
 data:
   train: [out/reartnocs/a_train_syn, out/reartnocs/a_train_ucn]  # 1200 synthetic-desk + 1000 UCN-desk images, seen models
   val: [out/reartnocs/a_val_seen]             # 100 images, seen models, other scenes
