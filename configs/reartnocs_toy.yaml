@@ -13,6 +13,8 @@ model:
   radii: [0.1, 0.2, 0.4]  # ball radii, in the crop normalised to the unit ball
   nsamples: [32, 32, 32]
   head_channels: 128
+  frame: desk             # crops in the desk frame (docs/reartnocs.md)
+  mirror_nocs: true       # handedness-free NOCS
 train:
   epochs: 40
   lr: 0.001               # Adam, as the paper

@@ -33,6 +33,8 @@ import numpy as np
 from scipy.optimize import least_squares
 from scipy.spatial.transform import Rotation
 
+from reart_data.metrics import rotation_error_deg, vector_angle_deg
+
 from .data import mirror_axes, mirror_nocs, mirror_vectors
 
 log = logging.getLogger(__name__)
@@ -156,9 +158,7 @@ def constraint_violation(poses: dict[int, Similarity], joints: Sequence[JointCon
     for j in joints:
         Rp, Rc = poses[j.parent].R, poses[j.child].R
         if j.kind == "revolute":
-            a, b = Rp @ j.axis, Rc @ j.axis
-            out.append(float(np.degrees(np.arccos(np.clip(a @ b / (np.linalg.norm(a) * np.linalg.norm(b)),
-                                                              -1, 1)))))
+            out.append(vector_angle_deg(Rp @ j.axis, Rc @ j.axis))
         else:
             out.append(rotation_error_deg(Rp, Rc))
     return out
@@ -230,12 +230,6 @@ def refine_checked(parts: dict[int, PartFit], joints: Sequence[JointConstraint],
 
 
 # ---------------------------------------------------------------------------- error helpers
-
-
-def rotation_error_deg(R_a: np.ndarray, R_b: np.ndarray) -> float:
-    """Geodesic angle (degrees) between two rotations."""
-    c = (np.trace(np.asarray(R_a).T @ np.asarray(R_b)) - 1.0) / 2.0
-    return float(np.degrees(np.arccos(np.clip(c, -1.0, 1.0))))
 
 
 def pose_errors(pred: Similarity, gt: Similarity) -> tuple[float, float, float]:
@@ -348,11 +342,6 @@ def estimate_parts(xyz: np.ndarray, seg: np.ndarray, nocs: np.ndarray, jtype_pro
     return est
 
 
-def _angle_deg(a: np.ndarray, b: np.ndarray) -> float:
-    c = float(a @ b / max(np.linalg.norm(a) * np.linalg.norm(b), 1e-12))
-    return float(np.degrees(np.arccos(np.clip(c, -1.0, 1.0))))
-
-
 def guess_parents(est: dict[int, PartEstimate], u_nocs: dict[int, np.ndarray], fits: dict[int, PartFit]
                   ) -> dict[int, int]:
     """A kinematic tree from predictions alone (see :func:`estimate_parts`).
@@ -388,7 +377,7 @@ def guess_parents(est: dict[int, PartEstimate], u_nocs: dict[int, np.ndarray], f
             continue
         d = min(near.values())
         cands = [o for o, v in near.items() if v <= max(2 * d, d + 0.05)]
-        agree = {o: _angle_deg(est[o].pose.R @ u_nocs[k], a) for o in cands}
+        agree = {o: vector_angle_deg(est[o].pose.R @ u_nocs[k], a) for o in cands}
         best = min(agree, key=agree.get)
         log.debug("part %d: root %d, distance to axis %s, axis agreement %s", k, root,
                   {o: round(v, 4) for o, v in near.items()}, {o: round(v, 2) for o, v in agree.items()})

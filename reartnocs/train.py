@@ -317,7 +317,7 @@ def train(cfg: Config, resume: bool = True, progress: bool = True) -> dict:
         sums: dict[str, float] = {}
         n = 0
         bar = tqdm(_loader(ds, cfg), desc=f"epoch {epoch + 1}/{t.epochs}", unit="batch", disable=not progress,
-                   total=t.max_steps_per_epoch or None, initial=skip)
+                   total=t.max_steps_per_epoch or None)
         for i, batch in enumerate(bar):
             if i < skip:
                 continue
@@ -352,8 +352,6 @@ def train(cfg: Config, resume: bool = True, progress: bool = True) -> dict:
                "train": {k: v / max(n, 1) for k, v in sums.items()}}
         if cfg.data.val:
             row["val"] = validation_loss(model, cfg, device, t.val_batches)
-            if "mirror_rate" in row["val"]:
-                state["mirror_rate"] = row["val"]["mirror_rate"]
         state["history"].append(row)
         state["epoch"], state["step"] = epoch + 1, 0
         checkpoint()
@@ -385,8 +383,8 @@ def predict_clouds(model: ReArtNOCS, clouds: Sequence[dict]) -> list[dict[str, n
 def instance_prediction(inst: dict, cloud: dict, pred: dict, refine: bool = True, score: float = 1.0,
                         rng: np.random.Generator | int | None = 0, mirror: bool = False) -> dict:
     """One instance in the prediction format of ``reart_data.evaluate`` (poses in the camera frame,
-    metres): parts with ``part_id``, ``nocs_pose``, ``nocs_extents`` (from the inlier NOCS
-    points), ``score`` (instance score x inlier share x mean class confidence); joints with
+    metres): parts with ``part_id``, ``nocs_pose``, ``nocs_extents`` (from the NOCS of the
+    part's points), ``score`` (instance score x inlier share x mean class confidence); joints with
     ``child``, ``type``, ``axis``, ``origin``. ``mirror``: the network's NOCS is handedness-free
     (``model.mirror_nocs``)."""
     est = estimate_parts(cloud["xyz"].astype(float), pred["seg"], pred["nocs"].astype(float),
@@ -469,10 +467,11 @@ class _EvalAccumulator:
 
 def mirror_rates(state: dict, model: ReArtNOCS) -> dict[str, float] | None:
     """Per category, the share of validation instances the handedness-free network answered
-    mirrored (:func:`validation_loss`): the checkpoint's, or measured now on its config's
-    ``data.val`` when that is at hand; None when neither is."""
-    if state.get("mirror_rate"):
-        return dict(state["mirror_rate"])
+    mirrored (:func:`validation_loss`): the last epoch's in the checkpoint's history, or measured
+    now on its config's ``data.val`` when that is at hand; None when neither is."""
+    for row in reversed(state.get("history", [])):
+        if row.get("val", {}).get("mirror_rate"):
+            return dict(row["val"]["mirror_rate"])
     cfg = _build(Config, state["config"], "", Path("checkpoint config"))
     if not cfg.data.val or not all(Path(p).exists() for p in cfg.data.val):
         log.warning("the checkpoint has no mirror rates and its validation data is not at hand: "

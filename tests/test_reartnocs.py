@@ -6,7 +6,6 @@ once per module into a temporary dataset with the depth sensor model off.
 
 from __future__ import annotations
 
-import importlib.util
 import json
 import logging
 
@@ -415,7 +414,7 @@ def test_train_resume_and_eval_end_to_end(toy, tmp_path, capsys):
     import yaml
 
     from reartnocs.cli import main
-    from reartnocs.train import load_checkpoint
+    from reartnocs.train import MIRROR_RATE_MIN, load_checkpoint
 
     cfg = {
         "data": {"train": [str(toy)], "val": [str(toy)], "unseen_models": []},
@@ -442,7 +441,7 @@ def test_train_resume_and_eval_end_to_end(toy, tmp_path, capsys):
     from reart_data.shards import iter_labels
 
     cats = {i["category"] for _, doc in iter_labels(toy) for i in doc["instances"]}
-    rates = state["mirror_rate"]
+    rates = state["history"][-1]["val"]["mirror_rate"]
     assert rates and set(rates) <= cats and all(0.0 <= r <= 1.0 for r in rates.values()), (rates, cats)
     assert main(["-q", "train", str(path), "--epochs", "2"]) == 0      # resumes: one more epoch
     state = load_checkpoint(tmp_path / "run" / "last.pt")
@@ -454,10 +453,9 @@ def test_train_resume_and_eval_end_to_end(toy, tmp_path, capsys):
     report = json.loads((tmp_path / "ev" / "report.json").read_text())
     entry = report["datasets"][str(toy)]
     assert entry["simple"]["instances"] == 3 and "simple:" in printed
-    assert report["mirror_categories"] == sorted(c for c, r in state["mirror_rate"].items() if r >= 0.1)
-    if importlib.util.find_spec("reart_data.evaluate") is not None:   # the paper's metrics (AP)
-        assert "Rotation Error" in printed and "paper" in entry
-        assert (tmp_path / "ev" / f"predictions_{toy.name}.jsonl").is_file()
+    assert report["mirror_categories"] == sorted(c for c, r in rates.items() if r >= MIRROR_RATE_MIN)
+    assert "Rotation Error" in printed and "paper" in entry            # the paper's metrics (AP)
+    assert (tmp_path / "ev" / f"predictions_{toy.name}.jsonl").is_file()
     bad = tmp_path / "bad.yaml"
     bad.write_text(yaml.safe_dump({**cfg, "train": {"epochz": 1}}))
     assert main(["-q", "train", str(bad)]) == 2
