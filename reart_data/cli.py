@@ -70,17 +70,22 @@ def _inspect_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--intrinsics", help="intrinsics JSON for a frame whose layout has none")
 
 
-def _guess_layout(path: Path) -> str:
-    if path.is_dir() or path.name == "frame.json":
-        return "reart"
+def _guess_layout(path: Path) -> tuple[str, Path]:
+    """The layout of a frame path and the path to load it by (a reart frame: its folder, also when
+    given its frame.json or one of its images)."""
+    if path.is_dir():
+        return "reart", path
+    if (path.parent / "frame.json").is_file():
+        return "reart", path.parent
     name = path.name.lower()
-    for layout, hint in (("nyu", ".pgm"), ("tum", "tum"), ("sun", "sun")):
-        if hint in name:
-            return layout
-    folder = path.parent
-    if (folder / "camera_LOV.json").is_file():
-        return "ycbv"
-    return "ucn"
+    if name.endswith(".pgm"):
+        return "nyu", path
+    for layout in ("tum", "sun"):   # TUM_depth_*.png / SUN_depth_*.png (docs/formats.md)
+        if name.startswith(f"{layout}_"):
+            return layout, path
+    if (path.parent / "camera_LOV.json").is_file():
+        return "ycbv", path
+    return "ucn", path
 
 
 def cmd_inspect(args: argparse.Namespace) -> int:
@@ -104,7 +109,8 @@ def cmd_inspect(args: argparse.Namespace) -> int:
         return 0
     from .rgbd import load_frame
 
-    frame = load_frame(path, args.layout or _guess_layout(path), intrinsics=args.intrinsics)
+    layout, guessed = _guess_layout(path)
+    frame = load_frame(path if args.layout else guessed, args.layout or layout, intrinsics=args.intrinsics)
     d = frame.depth[np.isfinite(frame.depth)]
     K = frame.intrinsics
     print(f"{frame.name}: {K.width}x{K.height}, fx {K.fx:.2f} fy {K.fy:.2f} cx {K.cx:.2f} cy {K.cy:.2f} (pixels)")

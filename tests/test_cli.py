@@ -84,3 +84,14 @@ def test_good_inputs_summarise(real_data: Path):
     assert proc.returncode == 0 and "revolute" in proc.stdout
     proc = run_cli("inspect", str(real_data / "backgrounds" / "ucn_tabletop" / "000000-depth.png"))
     assert proc.returncode == 0 and "median" in proc.stdout
+
+
+def test_inspect_finds_a_reart_frame_by_its_folder_or_any_of_its_files():
+    """A bundled reart frame is one frame whether named by its folder, frame.json or an image."""
+    frame = Path(__file__).resolve().parents[1] / "assets" / "backgrounds" / "frames" / "synthetic_desk_01"
+    outs = set()
+    for p in (frame, frame / "frame.json", frame / "depth.png", frame / "color.png"):
+        proc = run_cli("inspect", str(p))
+        assert proc.returncode == 0, (p, proc.stderr)
+        outs.add(proc.stdout)
+    assert len(outs) == 1 and "synthetic_desk_01: 640x480" in outs.pop()
