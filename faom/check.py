@@ -56,6 +56,8 @@ class CheckReport:
     units: str
     model_failures: list[str]
     joints: list[JointCheck]
+    pen_tol: float = PEN_TOL   # the tolerances the checks used, fractions of the diagonal
+    gap_tol: float = GAP_TOL
 
     @property
     def ok(self) -> bool:
@@ -66,8 +68,8 @@ class CheckReport:
         d = self.diag
         head = (f"{'joint':<16}{'type':<11}{'range':>18}  {'pen':>16}  {'vol':>10}  {'gap':>16}  "
                 f"{'collides at':>18}  result")
-        lines = [f"faom check {self.model}: diagonal {d:.4g} {u}, tolerances pen {PEN_TOL * 100:g}% gap "
-                 f"{GAP_TOL * 100:g}% of it", head, "-" * len(head)]
+        lines = [f"faom check {self.model}: diagonal {d:.4g} {u}, tolerances pen {self.pen_tol * 100:g}% gap "
+                 f"{self.gap_tol * 100:g}% of it", head, "-" * len(head)]
         for j in self.joints:
             rng = "-" if j.lower is None else f"[{j.lower:.3g}, {j.upper:.3g}]"
             col = ", ".join(f"{v:.3g}" for v in (j.collide_lower, j.collide_upper) if v is not None) or "-"
@@ -102,7 +104,7 @@ def check_project(project: Project, joints: list[str] | None = None, pen_tol: fl
         for j in specs:
             rows.append(JointCheck(j.name, j.type, j.lower, j.upper, float(np.linalg.norm(j.axis)),
                                    failures=["not swept: the model is invalid"]))
-        return CheckReport(project.name, diag, project.units, faults, rows)
+        return CheckReport(project.name, diag, project.units, faults, rows, pen_tol, gap_tol)
     model = project.articulated(meshes)
     for j in tqdm([j for j in specs if j.movable], desc="check", unit="joint", disable=None):
         row = JointCheck(j.name, j.type, j.lower, j.upper, float(np.linalg.norm(j.axis)))
@@ -123,4 +125,4 @@ def check_project(project: Project, joints: list[str] | None = None, pen_tol: fl
     for j in specs:
         if not j.movable:
             rows.append(JointCheck(j.name, j.type, None, None, float(np.linalg.norm(j.axis))))
-    return CheckReport(project.name, diag, project.units, [], rows)
+    return CheckReport(project.name, diag, project.units, [], rows, pen_tol, gap_tol)

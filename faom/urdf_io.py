@@ -38,7 +38,7 @@ from reart_data.errors import InputError
 from reart_data.io import atomic_write_text
 from reart_data.model import ArticulatedModel, check_structure
 from reart_data.nocs import NocsNorm
-from reart_data.transforms import matrix_to_rpy
+from reart_data.transforms import matrix_to_rpy, rotation_angle
 
 from .project import ANNOTATION, JointSpec, Project, build_model, commit_dir, dump_yaml, new_project_dir, validate
 from .templates import (
@@ -235,8 +235,8 @@ def template_faults(project: Project, meshes: dict[str, trimesh.Trimesh], model:
             v0 = vols[np.argmin(np.abs(qs - np.clip(0.0, lo, hi)))]
             if v0 > 1.03 * vols.min() and abs(qs[np.argmin(vols)]) > 0.05 * max(abs(hi - lo), 1e-9):
                 faults.append(f"joint {j.name!r}: state 0 must be the closed state ({slot.rest}), but the object is "
-                              f"smallest at state {qs[np.argmin(vols)]:.3g}; re-zero the joint "
-                              f"(`faom joint --rezero {j.name}`)")
+                              f"smallest at state {qs[np.argmin(vols)]:.3g}; make the closed state 0 (a scan "
+                              f"of the closed object, or `faom joint --axis/--limits`)")
             if hi <= 0:
                 faults.append(f"joint {j.name!r}: a positive state {slot.positive}, but the upper limit is {hi:g}")
     return faults
@@ -506,7 +506,7 @@ def verify_package(urdf: Path, project: Project, model: ArticulatedModel, names:
             for ln, n in ((ln, inv[ln]) for ln in names.values()):
                 for T in (got[ln], yd.get_transform(ln, yd.base_link), b[ln]):
                     worst = max(worst, float(np.abs(T[:3, 3] - ref[n][:3, 3]).max()),
-                                float(np.abs(T[:3, :3] - ref[n][:3, :3]).max()))
+                                rotation_angle(T[:3, :3], ref[n][:3, :3]))
     finally:
         bullet(close=True)
     if worst > tol:

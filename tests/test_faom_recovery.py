@@ -43,7 +43,8 @@ def test_unrecoverable_urdf_axes_fail_check(real_data, tmp_path, name, capsys):
                  str(tmp_path / name)]) == 0
     p = Project.load(tmp_path / name)
     joints = [j for m, j in KNOWN_REASONS if m == name]
-    rep = check_project(p, joints=joints, n_points=3000, volume=False)
+    rep = check_project(p, joints=joints, n_points=3000, volume=False, pen_tol=0.004, gap_tol=0.008)
+    assert "tolerances pen 0.4% gap 0.8% of it" in rep.table()  # the tolerances used, not the defaults
     for row in rep.joints:
         assert not row.ok, f"{name} {row.joint}: the URDF joint passes check"
         if name == "microwave_7128":
