@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import logging
 import sys
 from collections.abc import Callable
 from pathlib import Path
@@ -22,7 +21,6 @@ from reart_data.errors import ReartError, run_command
 GroupAdder = Callable[[argparse._SubParsersAction], None]
 _GROUPS: list[GroupAdder] = []
 
-log = logging.getLogger("samert")
 
 
 def command_group(fn: GroupAdder) -> GroupAdder:

@@ -40,6 +40,7 @@ from scipy.spatial import ConvexHull, QhullError
 
 from reart_data.errors import InputError
 from reart_data.io import cache_dir as _asset_cache_dir
+from reart_data.io import current_umask
 from reart_data.transforms import invert
 
 log = logging.getLogger(__name__)
@@ -250,6 +251,7 @@ def _write_obj(path: Path, mesh: trimesh.Trimesh) -> None:
 def _write_entry(entry: Path, key: str, pieces: list[trimesh.Trimesh], meta: dict) -> None:
     entry.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{key[:16]}.", dir=entry.parent))
+    os.chmod(tmp, 0o777 & ~current_umask())  # mkdtemp makes 0700 folders; a shared cache is read by all
     try:
         arrays = {}
         for i, p in enumerate(pieces):

@@ -64,7 +64,7 @@ from .collision import (
     solid_mesh,
     surface_points,
 )
-from .desk import Desk
+from .desk import Desk, sample_in_region
 from .library import ModelEntry
 from .physics import Body, PhysicsParams, PhysicsWorld, physics_urdf, piece_inertia
 from .scene import PlacedInstance, Scene
@@ -226,21 +226,6 @@ class _Candidate:
     footprint: Polygon          # desk xy at the drop
     body: Body | None = None
     settled_footprint: Polygon | None = None
-
-
-def _sample_in(region, n: int, rng: np.random.Generator) -> np.ndarray:
-    """Up to n points uniform in a polygon (rejection sampling in its bounds)."""
-    x0, y0, x1, y1 = region.bounds
-    out, have = [], 0
-    for _ in range(50):
-        m = int(min(100000, max(64, 2 * (n - have) * (x1 - x0) * (y1 - y0) / max(region.area, 1e-12))))
-        xy = rng.uniform([x0, y0], [x1, y1], size=(m, 2))
-        xy = xy[shapely.contains_xy(region, xy[:, 0], xy[:, 1])]
-        out.append(xy)
-        have += len(xy)
-        if have >= n:
-            break
-    return np.concatenate(out)[:n] if out else np.zeros((0, 2))
 
 
 class ScenePlacer:
@@ -420,7 +405,7 @@ class ScenePlacer:
                 why = (f"{prep.entry.id}: no spot (footprint {fp_model.area:.4f} m^2 > free "
                        f"{region.area:.4f} m^2)")
                 continue
-            spots = _sample_in(region, P.spot_tries, rng)
+            spots = sample_in_region(region, P.spot_tries, rng)
             yaws = rng.uniform(0.0, 2.0 * np.pi, size=len(spots))
             for (x, y), yaw in zip(spots, yaws, strict=True):
                 fp = affinity.rotate(fp_model, float(yaw), origin=(0.0, 0.0), use_radians=True)

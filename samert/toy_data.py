@@ -29,6 +29,8 @@ from reart_data.rgbd import load_frame
 from reart_data.shards import save_manifest, shard_name, write_shard
 from reart_data.transforms import axis_angle, make_T
 
+from .placement import sample_joint_state
+
 log = logging.getLogger(__name__)
 
 SIZE_M = {"box": (0.18, 0.28), "eyeglasses": (0.14, 0.2), "laptop": (0.28, 0.38), "microwave": (0.3, 0.42),
@@ -68,17 +70,6 @@ def place(maker, model: ToyModel, desk, xy, yaw: float, size_m: float, q: dict, 
     poses = art.link_poses(q)
     return PlacedInstance(iid, model.model_id, model.urdf, model.category, scale, q, T_cam_model,
                           {n: T_cam_model @ scale_T(T, scale) for n, T in poses.items()})
-
-
-def random_state(art, rng: np.random.Generator) -> dict[str, float]:
-    """Actuated joint states uniform in their limits (continuous: a full turn)."""
-    q = {}
-    for name in art.movable_joints:
-        j = art.joints[name]
-        lo = -np.pi if j.lower is None else j.lower
-        hi = np.pi if j.upper is None else j.upper
-        q[name] = float(rng.uniform(lo, hi))
-    return q
 
 
 def make_dataset(out: str | Path, real_root: str | Path, samples: int, seed: int = 0,
@@ -132,7 +123,7 @@ def make_dataset(out: str | Path, real_root: str | Path, samples: int, seed: int
             else:
                 continue
             spots.append((xy[0], size))
-            q = random_state(maker.model(m.urdf), rng)
+            q = sample_joint_state(maker.model(m.urdf), "uniform", rng)
             insts.append(place(maker, m, desk, xy[0], float(rng.uniform(-np.pi, np.pi)), size, q, iid))
         if not insts:
             continue
