@@ -154,6 +154,8 @@ def build_backgrounds(out_dir: Path, only: list[str] | None = None, progress: bo
     from samert.backgrounds import LIBRARY_FORMAT, BackgroundRecord
 
     specs = [s for s in scenes.catalogue() if not only or s.bg_id in only]
+    if not specs:
+        return []
     records = []
     with Renderer(specs[0].K) as renderer:
         for spec in tqdm(specs, desc="backgrounds", unit="frame", disable=not progress):

@@ -28,6 +28,13 @@ TOP_POLYGON = ["30,120", "260,70", "290,135", "262,142", "262,194", "160,194", "
                "30,170"]
 
 
+def run(argv: list[str]) -> None:
+    """One faom command; the benchmark stops with its exit code if it fails (not an assert: -O)."""
+    rc = faom(argv)
+    if rc != 0:
+        raise SystemExit(f"faom {argv[0]} failed (exit {rc})")
+
+
 def model_100k(scan: Path, out: Path, faces: int = 100_000) -> Path:
     """The scan subdivided to exactly ``faces`` faces, written as a textured OBJ."""
     from faom.urdf_io import write_obj
@@ -57,15 +64,15 @@ def main() -> int:
         obj = model_100k(scan, work / "scan")
         m = work / "model"
         t0 = time.perf_counter()
-        assert faom(["init", str(obj), "--category", "stapler", "--out", str(m), "--force"]) == 0
-        assert faom(["frame", str(m), "--flip-x"]) == 0
-        assert faom(["segment", str(m), "--part", "link1", "--polygon", "right", *TOP_POLYGON,
-                     "--view-size", "320"]) == 0
-        assert faom(["joint", str(m), "--name", "hinge", "--type", "revolute", "--parent", "base_link", "--child",
-                     "link1", "--origin", "-0.0273 0 -0.002", "--axis", "0 -1 0", "--limits", "0 0.6"]) == 0
+        run(["init", str(obj), "--category", "stapler", "--out", str(m), "--force"])
+        run(["frame", str(m), "--flip-x"])
+        run(["segment", str(m), "--part", "link1", "--polygon", "right", *TOP_POLYGON,
+            "--view-size", "320"])
+        run(["joint", str(m), "--name", "hinge", "--type", "revolute", "--parent", "base_link", "--child",
+            "link1", "--origin", "-0.0273 0 -0.002", "--axis", "0 -1 0", "--limits", "0 0.6"])
         t_setup = time.perf_counter() - t0
         t1 = time.perf_counter()
-        assert faom(["animate", str(m)]) == 0
+        run(["animate", str(m)])
         t_anim = time.perf_counter() - t1
         t2 = time.perf_counter()
         rc = faom(["check", str(m)])
