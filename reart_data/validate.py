@@ -14,6 +14,8 @@ Checks, per sample:
 - joints: the child link pose equals the parent pose composed with the rest offset and the
   joint motion (rotation about / translation along the labelled axis by state - rest).
 - files: shards against the manifest (sizes, checksums, counts), readable members.
+- samples marked ``real`` (labelled real frames, ``reart-data label-sequence``): every check above
+  but NOCS, whose reprojection against the real depth is reported as the labels' fit quality.
 """
 
 from __future__ import annotations
@@ -56,6 +58,8 @@ class Report:
     joint_errors: list[tuple[float, float]] = field(default_factory=list)  # (mm, deg)
     failures: list[str] = field(default_factory=list)
     noisy_samples: int = 0
+    real_nocs_errors_mm: list[np.ndarray] = field(default_factory=list)  # samples marked real: fit quality
+    real_samples: int = 0
 
     @property
     def ok(self) -> bool:
@@ -96,6 +100,11 @@ class Report:
             ("samples read / in the manifest", f"{self.samples} / {self.expected_samples}", "equal"),
             ("failures", f"{len(self.failures)}", "0"),
         ]
+        if self.real_samples:   # labelled real frames (reart-data label-sequence): reported, not judged
+            e = np.concatenate(self.real_nocs_errors_mm) if self.real_nocs_errors_mm else np.zeros(0)
+            fit = f"{np.median(e):.2f} / {np.percentile(e, 99):.2f}" if e.size else "none"
+            rows[-1:-1] = [("real samples (labelled frames)", f"{self.real_samples}", ""),
+                           ("  their NOCS reprojection median / p99 (mm): the fit quality", fit, "(reported)")]
         w = max(len(r[0]) for r in rows)
         lines = [f"{'check':<{w}}  {'measured':>18}  limit", "-" * (w + 30)]
         lines += [f"{a:<{w}}  {b:>18}  {c}" for a, b, c in rows]
@@ -240,6 +249,10 @@ def check_sample(sample: Sample, report: Report, th: Thresholds, where: str) -> 
             if not (dt <= th.joint_mm and dr <= th.joint_deg):  # NaN fails too
                 fail(f"{where}: {key} instance {inst['id']} joint {j['name']}: child pose off by "
                      f"{dt:.3f} mm / {dr:.4f} deg from its joint state")
+    if lab.get("real") is not None:   # real depth against a fitted model: the error is the fit's quality
+        report.real_samples += 1
+        report.real_nocs_errors_mm += [e for _, _, e in part_nocs_errors_mm(sample, noisy=False)]
+        return
     noisy = bool(lab.get("depth_sensor_model"))
     report.noisy_samples += noisy
     for inst, part, errs in part_nocs_errors_mm(sample, noisy, report.noisy_offsets_mm):
