@@ -480,3 +480,38 @@ def evaluate(pred: str | Path | Mapping[str, list[dict]], dataset: str | Path,
 def _nanmean(values: list[float]) -> float:
     v = [x for x in values if math.isfinite(x)]
     return float(np.mean(v)) if v else float("nan")
+
+
+def evaluate_detections(pred: str | Path | Mapping[str, list[dict]], dataset: str | Path,
+                        settings: EvalSettings | None = None) -> dict:
+    """2D detection AP at IoU 0.5 (percent, VOC all-point) per category of the instances' ``box``
+    and ``score`` (parts are not needed), matched greedily by score to the labels' ``bbox_visible``
+    of the same category; instances with fewer than ``settings.min_visible_px`` visible pixels are
+    ignored. Returns ``{"AP50": {category: AP}, "mean": AP, "counts": {category: {"n_gt",
+    "n_pred"}}, "samples": n, "table": text}``."""
+    s = settings or EvalSettings()
+    preds = load_predictions(pred) if isinstance(pred, str | Path) else dict(pred)
+    stats: dict[str, _ClassStats] = defaultdict(_ClassStats)
+    seen, n = set(), 0
+    for key, doc in iter_labels(dataset):
+        seen.add(key)
+        if s.only_predicted and key not in preds:
+            continue
+        n += 1
+        _, gt_inst = _gt_items(doc, "category", s.min_visible_px)
+        _, pr_inst = _pred_items(key, preds.get(key, []), "category")
+        if any(b is None for _, _, b in pr_inst):
+            raise InputError("every instance needs a 'box' for the detection AP", f"sample {key}")
+        _score_detections(stats, gt_inst, pr_inst)
+    unknown = sorted(set(preds) - seen)
+    if unknown:
+        raise InputError(f"{len(unknown)} predicted sample(s) not in the dataset: {', '.join(unknown[:5])}",
+                         pred if isinstance(pred, str | Path) else None)
+    ap = {c: _pct(average_precision(st.det_scores, st.det_tp, st.det_n_gt)) for c, st in sorted(stats.items())}
+    counts = {c: {"n_gt": st.det_n_gt, "n_pred": len(st.det_scores)} for c, st in sorted(stats.items())}
+    mean = _nanmean([ap[c] for c in ap if counts[c]["n_gt"] > 0])
+    w = max(8, *(len(c) for c in ap)) if ap else 8
+    lines = [f"{'Category':<{w}} | {'AP50':>6} | {'GT':>5} {'dets':>5}", "-" * (w + 23)]
+    lines += [f"{c:<{w}} | {ap[c]:>6.1f} | {counts[c]['n_gt']:>5} {counts[c]['n_pred']:>5}" for c in ap]
+    lines += ["-" * (w + 23), f"{'mean':<{w}} | {mean:>6.1f} |"]
+    return round_floats({"AP50": ap, "mean": mean, "counts": counts, "samples": n, "table": "\n".join(lines)}, 4)
