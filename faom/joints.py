@@ -551,8 +551,10 @@ def propose_joint(project, name: str, jtype: str, parent: str, child: str, limit
     """A joint of ``project`` from its geometry (``faom joint --propose``): (JointSpec, notes).
 
     - **revolute**: the hinge line of the contact region (the candidate lines of the contact's
-      straight runs, both senses, each refined and swept over the limits; the one that opens
-      farthest before a collision while the child stays attached wins);
+      straight runs, both senses, each refined through the guarded :func:`faom.refine.refine_joint`
+      (never rated worse by check than the run it started from) and swept over the limits; the
+      one that opens farthest before a collision while the child stays attached wins, a fitted
+      hinge before a run the guard kept as it was);
     - **continuous**: the child's axis of rotational symmetry (:func:`propose_continuous`: a cap on
       its tube, a knob, a wheel), refused with the reason when the child is not a surface of
       revolution; never the hinge proposal;
@@ -562,7 +564,7 @@ def propose_joint(project, name: str, jtype: str, parent: str, child: str, limit
     from reart_data.errors import InputError
 
     from .project import JointSpec, build_model
-    from .refine import RefineOptions, refine_revolute
+    from .refine import RefineOptions, refine_joint
     from .sweep import Sweeper
 
     meshes = project.part_meshes()
@@ -594,15 +596,21 @@ def propose_joint(project, name: str, jtype: str, parent: str, child: str, limit
     if not lines:
         raise InputError(f"{child!r} does not touch {parent!r}: no hinge line to propose; give --origin/--axis")
     best = None
+    # each run's line refined through the guarded path (never rated worse by check than the run itself,
+    # over the limits given)
+    opt = RefineOptions(coarse=0.02, coarse_step=0.005, polish=False, search=False, tighten=False, probe=False)
     for c, u, n in lines:
         for s in (1.0, -1.0):
-            fit = refine_revolute(sw, c, s * u, lo, hi, RefineOptions(coarse=0.02, coarse_step=0.005, polish=False))
+            fit = refine_joint(sw, "revolute", c, s * u, lo, hi, opt)
             r = sw.run(fit.origin, fit.axis, lo, hi, "revolute", n_steps=16)
             free = r.collide_upper if r.collide_upper is not None else hi
             gap = float(max(r.gap[r.states <= free].max(initial=0.0), r.gap_ends[r.states <= free].max(initial=0.0)))
             attached = gap <= 0.01 * diag
             # the true hinge opens farthest without collision while the child stays attached
-            score = (attached, free, -fit.cost)
+            cost = fit.cost if np.isfinite(fit.cost) else np.inf  # nan: the run kept as it was
+            # a fitted hinge before a run the guard kept as it was (the fallback when every fit of
+            # it is rated worse); then the one that opens farthest attached
+            score = (attached, not fit.kept, free, -cost)
             notes.append(f"candidate hinge along {np.round(s * u, 3).tolist()} ({n} contact samples): opens "
                          f"{free:.2f} rad before a collision, gap {gap / diag * 100:.2f}% diag")
             if best is None or score > best[0]:

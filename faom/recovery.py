@@ -14,8 +14,11 @@ For one articulated model (a URDF, e.g. PartNet-Mobility's ``mobility.urdf``):
    and for revolute joints the largest distance between the two axis lines over the child's
    extent, in % of the diagonal). Continuous joints are refined and reported, not required.
 
-``python -m faom.recovery [DIR ...]`` prints the table for every model folder (seeds 0, 1, 2), and
-``python -m faom.recovery --truth`` check's figures of every URDF joint as it is.
+A required joint that is not recovered is *excused* when ``check`` fails the URDF's own line, and
+*ambiguous* when refine said so (:attr:`faom.refine.LineFit.ambiguous`: check passes another line
+farther than 2 deg / 1 % diag from its answer) and it is right: check passes both the refined line
+and the URDF's. ``python -m faom.recovery [DIR ...]`` prints the table for every model folder
+(seeds 0, 1, 2), and ``python -m faom.recovery --truth`` check's figures of every URDF joint as it is.
 """
 
 from __future__ import annotations
@@ -71,6 +74,14 @@ class RecoveryRow:
     truth_pen: float = float("nan")      # check's figures of the URDF's own line, fractions of diag
     truth_gap: float = float("nan")
     seed: int = 0
+    ambiguous: str = ""                  # refine's own word that check cannot place this joint ("" it can)
+
+    @property
+    def honest_ambiguous(self) -> bool:
+        """Not recovered, refine said "ambiguous", and it is: check passes both the refined line and
+        the URDF's, and they are farther apart than the tolerance."""
+        return (self.required and not self.ok and bool(self.ambiguous) and not self.truth_failures
+                and self.rating_after <= 1.0)
 
     @property
     def excused(self) -> bool:
@@ -85,6 +96,8 @@ class RecoveryRow:
             return "reported"
         if self.excused:
             return "URDF line fails check: " + self.truth_failures + (f" ({self.notes})" if self.notes else "")
+        if self.honest_ambiguous:
+            return "ambiguous (refine says so; check passes the URDF line too): " + self.ambiguous
         return "NOT recovered: " + self.notes
 
 
@@ -199,7 +212,8 @@ def recover_model(urdf: Path, work: Path, seed: int = 0, opt: RefineOptions | No
         note = note if ok or note else "; ".join(r.after.notes[:2])
         rows.append(RecoveryRow(name, r.joint, r.type, g_ang, g_d / diag, ang, dist, ok, required,
                                 note, r.rating_before, r.rating_after,
-                                "; ".join(tc.failures), tc.pen / tsw.diag, tc.gap / tsw.diag, seed))
+                                "; ".join(tc.failures), tc.pen / tsw.diag, tc.gap / tsw.diag, seed,
+                                r.after.ambiguous))
     return rows
 
 
@@ -259,7 +273,8 @@ def _model_dirs(roots: list[Path], names: list[str] | None) -> list[Path]:
 def main(argv: list[str] | None = None) -> int:
     """``python -m faom.recovery [DIR ...] [--seeds 0,1,2] [--models A,B] [--truth]``: the recovery
     table (exit 1 when a required joint is neither recovered nor excused by its URDF line failing
-    check, or when refine returned a line check rates worse than its guess); ``--truth``: check's
+    check nor rightly called ambiguous by refine, or when refine returned a line check rates worse
+    than its guess); ``--truth``: check's
     table of every URDF joint as it is."""
     import argparse
     import os
@@ -295,10 +310,11 @@ def main(argv: list[str] | None = None) -> int:
                 print(table(got).split("\n", 2)[-1], flush=True)
     print(table(rows))
     worse = [r for r in rows if r.rating_after > r.rating_before + 1e-9]
-    failed = [r for r in rows if r.required and not r.ok and not r.excused]
+    failed = [r for r in rows if r.required and not r.ok and not r.excused and not r.honest_ambiguous]
     req = [r for r in rows if r.required]
     print(f"required joint runs: {len(req)}; recovered {sum(r.ok for r in req)}; excused (URDF line fails check) "
-          f"{sum(r.excused for r in req)}; not recovered {len(failed)}")
+          f"{sum(r.excused for r in req)}; ambiguous (refine says so, and check passes the URDF line too) "
+          f"{sum(r.honest_ambiguous for r in req)}; not recovered {len(failed)}")
     print(f"refine runs rated worse by check after refine than before: {len(worse)} of {len(rows)}")
     for e in errors:
         print(f"not run: {e}")

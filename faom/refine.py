@@ -1,13 +1,18 @@
 """Refining a joint: move its axis line (and tighten its limits) to fit the geometry.
 
-**Guarded search** (:func:`refine_joint`): the current line and candidates near it (the contact
-region's straight runs, the child's and parent's box edges, the child's axis of rotational
-symmetry; for slides the box axes / face normals and frame axes: :func:`candidate_lines`) are
-each rated as they are and after the local fit below, with ``faom check``'s own measures
+**Guarded search** (:func:`refine_joint`): the current line and candidates near it (where the
+child is; :func:`candidate_lines`: the contact region's straight runs, the child's and parent's box
+edges and the lines through the child's box centre, the child's axis of rotational symmetry, the
+axis of the contact surface as a surface of revolution; for slides the box axes / face normals,
+the frame axes, the contact surface's normal and the child's symmetry axis) are each rated as they
+are and after the local fit below, with ``faom check``'s own measures
 (:func:`faom.check.check_line`; over the current line's collision-free range when the limits are
-tightened afterwards); the best (passing first, then the attachment cost for hinges, the rating
-for slides and continuous joints) must not be rated worse than the current line at check's
-resolution, else the current line is *kept* and the notes say why.
+tightened afterwards); the best (passing first, then a line from the parts' geometry before the
+start left as it was, then the attachment cost for hinges, the rating for slides and continuous
+joints) must not be rated worse than the current line at check's resolution, else the current
+line is *kept* and the notes say why. Where the answer passes check and check also passes a line
+farther than ``ambiguous_deg`` / ``ambiguous_dist`` from it (one of the search, or a probe), the
+joint is *ambiguous* under check and refine says so (:attr:`LineFit.ambiguous`, the notes).
 
 The local fit:
 
@@ -88,6 +93,9 @@ class RefineOptions:
     max_candidates: int = 6
     candidate_coarse: float = 0.02  # coarse grid half-width from a candidate start
     check_steps: int = 12      # states per side when rating a line
+    ambiguous_deg: float = 2.0   # refine says "ambiguous" when check also passes a line this far off ...
+    ambiguous_dist: float = 0.01  # ... or this far (fraction of diag, over the child's extent) from its answer
+    probe: bool = True           # probe lines that far off when no line of the search shows the ambiguity
 
 
 @dataclass
@@ -100,6 +108,9 @@ class LineFit:
     notes: list[str] = field(default_factory=list)
     rating_before: float = float("nan")  # check's rating of the start and of the result
     rating_after: float = float("nan")
+    ambiguous: str = ""      # why check cannot tell this line from another one (empty: it can)
+    structural: bool = True  # a line from the parts' geometry (False: the start, unchanged)
+    kept: bool = False       # the guard kept the start: every refined line was rated worse by check
 
 
 def _perp_basis(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -276,12 +287,13 @@ def refine_prismatic(sw: Sweeper, origin, axis, lower: float, upper: float,
     a, info = propose_slide(sw.moving_mesh, sw.parent_mesh, sw.points, sw.d0_parent, sw.diag, guess_axis=axis)
     notes = [info.get("reason") or f"slide axis snapped to the child's box/face directions ({info['candidates']} "
                                    "candidates)"]
+    structural = "reason" not in info
     res0 = sw.run(origin, axis, lower, upper, "prismatic", n_steps=12)
     res1 = sw.run(origin, a, lower, upper, "prismatic", n_steps=12)
     if res1.max_pen > res0.max_pen + opt.pen_tol * sw.diag:
         notes.append(f"kept the current axis: the snapped one penetrates {res1.max_pen / sw.diag * 100:.2f}% diag")
-        a = axis
-    return LineFit(np.asarray(origin, float), a, lower, upper, float("nan"), notes)
+        a, structural = axis, False
+    return LineFit(np.asarray(origin, float), a, lower, upper, float("nan"), notes, structural=structural)
 
 
 def tighten_limits(sw: Sweeper, jtype: str, origin, axis, lower: float, upper: float,
@@ -348,11 +360,20 @@ def candidate_lines(sw: Sweeper, jtype: str, origin, axis,
     origin, axis = np.asarray(origin, float), unit(axis)
     diag = sw.diag
     pts = sw.moving_mesh.vertices if len(sw.moving_mesh.vertices) else sw.points
+    centre = pts.mean(axis=0)
     raw: list[tuple[np.ndarray, np.ndarray, str]] = []
+    sym = _symmetry_axis(sw.moving_mesh)
     if jtype == "prismatic":
         dirs = [(d, "child box axis / face normal") for d in propose_slide_candidates(sw.moving_mesh)]
         dirs += [(d, "parent box axis / face normal") for d in propose_slide_candidates(sw.parent_mesh)]
         dirs += [(np.eye(3)[i], "frame axis") for i in range(3)]
+        # a lid lifted off its pot moves along the normal of the surface it rests on, and along
+        # the axis both parts share when they are round
+        n = _contact_normal(sw)
+        if n is not None:
+            dirs.append((n, "normal of the contact surface"))
+        if sym is not None:
+            dirs.append((sym[1], "child's axis of rotational symmetry"))
         for d, why in dirs:
             if _angle(d, axis) <= opt.search_deg:
                 raw.append((origin, d if d @ axis > 0 else -d, why))
@@ -365,21 +386,26 @@ def candidate_lines(sw: Sweeper, jtype: str, origin, axis,
         for who, mesh in (("child", sw.moving_mesh), ("parent", sw.parent_mesh)):
             if len(mesh.faces):
                 raw.extend((c, u, f"{who} box edge") for c, u in _box_edges(mesh))
-        try:
-            from .joints import revolution_axis
-
-            fit = revolution_axis(sw.moving_mesh, n_samples=4000)
-            if fit.ok:
-                raw.append((fit.origin, fit.axis, "child's axis of rotational symmetry"))
-        except Exception as err:  # no symmetry proposal available
-            log.debug("no symmetry axis: %s", err)
+        if len(sw.moving_mesh.faces):
+            # a rocker pivots on its symmetry line: the lines through the child's box centre
+            raw.extend((c, u, "child box centre line") for c, u in _box_centre_lines(sw.moving_mesh))
+        if sym is not None:
+            raw.append((sym[0], sym[1], "child's axis of rotational symmetry"))
+        # contact kept while turning: the surface the child touches is one of revolution about the axis
+        for who, mesh in (("child", sw.moving_mesh), ("parent", sw.parent_mesh)):
+            line = _contact_revolution_axis(sw, mesh)
+            if line is not None:
+                raw.append((line[0], line[1], f"axis of the {who}'s contact surface as a surface of revolution"))
     out = []
     for c, u, why in raw:
         u = unit(u)
         if u @ axis < 0:
             u = -u
         ang = _angle(u, axis)
-        dist = _line_dist(c, u, origin, axis, pts) / diag if jtype != "prismatic" else 0.0
+        # how far the candidate is from the current line where the child is (a tilted guess moves
+        # away from every candidate at the child's ends: that is its tilt, not its offset)
+        foot = origin + axis * ((centre - origin) @ axis)
+        dist = float(np.linalg.norm(np.cross(foot - c, u))) / diag if jtype != "prismatic" else 0.0
         if ang > opt.search_deg or dist > opt.search_dist:
             continue
         if any(_angle(u, v) < 0.5 and (jtype == "prismatic" or _line_dist(c, u, o, v, pts) < 0.003 * diag)
@@ -388,6 +414,73 @@ def candidate_lines(sw: Sweeper, jtype: str, origin, axis,
         out.append((c, u, why, ang / opt.search_deg + dist / opt.search_dist))
     out.sort(key=lambda x: x[3])
     return [(c, u, why) for c, u, why, _ in out[:opt.max_candidates]]
+
+
+def _symmetry_axis(mesh) -> tuple[np.ndarray, np.ndarray] | None:
+    """The mesh's axis of rotational symmetry (origin, axis) where it is a surface of revolution."""
+    if not len(mesh.faces):
+        return None
+    try:
+        from .joints import revolution_axis
+
+        fit = revolution_axis(mesh, n_samples=4000)
+    except Exception as err:  # no symmetry proposal available
+        log.debug("no symmetry axis: %s", err)
+        return None
+    return (fit.origin, fit.axis) if fit.ok else None
+
+
+def _contact_normal(sw: Sweeper) -> np.ndarray | None:
+    """The dominant normal of the child's surface where it touches the parent at rest (the
+    eigenvector of the normals' scatter with the largest eigenvalue), or None without contact."""
+    import open3d as o3d
+
+    from .sweep import _scene
+
+    pts = sw.points[sw.contact_mask()]
+    if len(pts) < 20 or not len(sw.moving_mesh.faces):
+        return None
+    ans = _scene(sw.moving_mesh).compute_closest_points(o3d.core.Tensor(np.asarray(pts, np.float32)))
+    n = ans["primitive_normals"].numpy().astype(float)
+    n = n[np.linalg.norm(n, axis=1) > 0.5]
+    if len(n) < 20:
+        return None
+    return unit(np.linalg.eigh(n.T @ n)[1][:, -1])
+
+
+def _contact_revolution_axis(sw: Sweeper, mesh) -> tuple[np.ndarray, np.ndarray] | None:
+    """The line every normal of ``mesh`` meets where the child touches the parent at rest
+    (:func:`faom.joints.fit_revolution_line` on the contact samples' nearest points of ``mesh``),
+    or None without contact."""
+    import open3d as o3d
+
+    from .joints import fit_revolution_line
+    from .sweep import _scene
+
+    pts = sw.points[sw.contact_mask()]
+    if len(pts) < 20 or not len(mesh.faces):
+        return None
+    ans = _scene(mesh).compute_closest_points(o3d.core.Tensor(np.asarray(pts, np.float32)))
+    n = ans["primitive_normals"].numpy().astype(float)
+    ok = np.linalg.norm(n, axis=1) > 0.5
+    if ok.sum() < 20:
+        return None
+    o, a, _ = fit_revolution_line(ans["points"].numpy().astype(float)[ok], n[ok])
+    return (o, a) if np.isfinite(o).all() and np.isfinite(a).all() else None
+
+
+def _box_centre_lines(mesh) -> list[tuple[np.ndarray, np.ndarray]]:
+    """The lines through the centre of a mesh's axis-aligned and oriented boxes along their axes."""
+    import trimesh
+
+    out = [(mesh.bounds.mean(axis=0), np.eye(3)[k]) for k in range(3)]
+    try:
+        T, _ = trimesh.bounds.oriented_bounds(mesh)
+        Ti = np.linalg.inv(T)
+        out.extend((Ti[:3, 3].copy(), Ti[:3, k].copy()) for k in range(3))
+    except Exception as err:  # flat parts
+        log.debug("oriented bounds failed: %s", err)
+    return out
 
 
 def propose_slide_candidates(mesh) -> list[np.ndarray]:
@@ -422,7 +515,7 @@ def refine_joint(sw: Sweeper, jtype: str, origin, axis, lower: float, upper: flo
         tlo, thi, _ = tighten_limits(sw, jtype, origin, axis, lower, upper, opt.pen_tol)
         if thi - tlo > 1e-9:
             rlo, rhi = tlo, thi
-    fits = [(local(sw, origin, axis, lower, upper, opt), "the current line")]
+    fits = [(local(sw, origin, axis, lower, upper, opt), "the current line (fitted)")]
     if opt.search:
         wide = RefineOptions(**{**opt.__dict__, "coarse": opt.candidate_coarse})
         for c, u, why in candidate_lines(sw, jtype, origin, axis, opt):
@@ -436,7 +529,9 @@ def refine_joint(sw: Sweeper, jtype: str, origin, axis, lower: float, upper: flo
         # passing check is what counts first; among lines that pass (or fail equally), the
         # attachment cost (hinges: the same cost for every line) or the rating (slides, caps)
         tie = attach(f.origin, f.axis) if attach is not None else r.rating
-        scored.append(((max(1.0, round(r.rating, 3)), tie), f, why, r))
+        # where check cannot tell lines apart (both pass), a line from the parts' geometry beats
+        # the start left as it was (a slide runs along a box axis, a face normal, a symmetry axis)
+        scored.append(((max(1.0, round(r.rating, 3)), 0 if f.structural else 1, tie), f, why, r))
     scored.sort(key=lambda x: x[0])
     # the guard, at check's own resolution: the best candidate that check does not rate worse
     r0 = rate(sw, jtype, origin, axis, rlo, rhi, opt, n_steps=24)
@@ -453,13 +548,17 @@ def refine_joint(sw: Sweeper, jtype: str, origin, axis, lower: float, upper: flo
                       [f"kept: every refined line is rated worse by check than the current one (best, from {why}: "
                        f"pen {r1.pen / sw.diag * 100:.2f}% gap {r1.gap / sw.diag * 100:.2f}% diag, rating "
                        f"{r1.rating:.2f}; current: pen {r0.pen / sw.diag * 100:.2f}% gap "
-                       f"{r0.gap / sw.diag * 100:.2f}%, rating {r0.rating:.2f})"])
+                       f"{r0.gap / sw.diag * 100:.2f}%, rating {r0.rating:.2f})"], kept=True)
         r1 = r0
     else:
         fit, why, r1 = chosen
         fit.notes.insert(0, f"search: {len(fits)} starts, best from {why}: check rating {r0.rating:.2f} -> "
                             f"{r1.rating:.2f} (<= 1 passes)")
     fit.rating_before, fit.rating_after = r0.rating, r1.rating
+    if r1.rating <= 1.0:
+        fit.ambiguous = _ambiguity(sw, jtype, fit, r1.rating, scored, rlo, rhi, opt)
+        if fit.ambiguous:
+            fit.notes.insert(1, "ambiguous: " + fit.ambiguous)
     if (rlo, rhi) != (lower, upper):
         fit.notes.insert(1, f"lines rated over [{rlo:.4g}, {rhi:.4g}], the current line's collision-free range")
     if opt.tighten and jtype in ("revolute", "prismatic"):
@@ -467,6 +566,50 @@ def refine_joint(sw: Sweeper, jtype: str, origin, axis, lower: float, upper: flo
         fit.lower, fit.upper = lo, hi
         fit.notes.extend(notes)
     return fit
+
+
+def _ambiguity(sw: Sweeper, jtype: str, fit: LineFit, rating: float, scored: list, lower: float, upper: float,
+               opt: RefineOptions) -> str:
+    """Why ``check`` cannot tell the chosen line (which passes it) from another one, or "": a line
+    of the search, or a probe (the line moved ``opt.ambiguous_dist`` diag across itself, or a slide
+    tilted ``opt.ambiguous_deg``, four each), that passes check too and lies farther than
+    ``opt.ambiguous_deg`` / ``opt.ambiguous_dist`` from it (over the child's extent)."""
+    diag = sw.diag
+    pts = sw.moving_mesh.vertices if len(sw.moving_mesh.vertices) else sw.points
+
+    def apart(o, a) -> tuple[float, float]:
+        ang, d = line_errors(fit.origin, fit.axis, o, a, pts)
+        return ang, (d / diag if jtype != "prismatic" else 0.0)
+
+    def far(ang: float, d: float) -> bool:
+        return ang > opt.ambiguous_deg + 1e-6 or d > opt.ambiguous_dist + 1e-6
+
+    alts = []
+    for _, f, why, r in scored:
+        ang, d = apart(f.origin, f.axis)
+        if r.rating <= 1.0 and far(ang, d):
+            alts.append((max(ang / opt.ambiguous_deg, d / opt.ambiguous_dist), why, ang, d, r.rating))
+    if not alts and opt.probe:
+        e1, e2 = _perp_basis(fit.axis)
+        for k, e in enumerate((e1, e2, -e1, -e2)):
+            if jtype == "prismatic":
+                o, a = fit.origin, axis_angle(e, np.radians(opt.ambiguous_deg) * 1.001) @ fit.axis
+                why = f"the slide tilted {opt.ambiguous_deg:g} deg"
+            else:
+                o, a = fit.origin + e * opt.ambiguous_dist * 1.001 * diag, fit.axis
+                why = f"the line moved {opt.ambiguous_dist * 100:g}% diag across itself"
+            r = rate(sw, jtype, o, a, lower, upper, opt)
+            if r.rating <= 1.0:
+                ang, d = apart(o, a)
+                alts.append((1.0, f"{why} (probe {k + 1} of 4)", ang, d, r.rating))
+                break
+    if not alts:
+        return ""
+    _, why, ang, d, r = max(alts)
+    where = f"{ang:.1f} deg" + (f", {d * 100:.2f}% diag" if jtype != "prismatic" else "")
+    return (f"check also passes {why}, {where} from this line (rating {r:.2f}; this line {rating:.2f}): its "
+            f"measures cannot place this joint to within {opt.ambiguous_deg:g} deg"
+            + (f" / {opt.ambiguous_dist * 100:g}% diag" if jtype != "prismatic" else ""))
 
 
 def line_errors(o_ref, a_ref, o, a, extent_pts: np.ndarray) -> tuple[float, float]:

@@ -91,3 +91,68 @@ def test_knuckle_and_snap():
     assert ok and np.allclose(d, [0, 1, 0]) and 5 < ang < 7
     _, _, ok = snap_direction([0.5, 0.5, 0.0], [np.array([0, 1.0, 0])])
     assert not ok
+
+
+def _box_project(tmp_path, wall: float = 0.002):
+    """The lid-on-a-box of ``_box_with_lid`` as a project (a URDF written here, imported), the lid
+    hinged on the back top edge."""
+    from faom.cli import main
+    from faom.project import Project
+
+    meshes = _box_with_lid(wall)
+    hinge = np.array([-0.1, 0.0, 0.1])
+    meshes["body"].export(tmp_path / "body.obj")
+    meshes["lid"].copy().apply_translation(-hinge).export(tmp_path / "lid.obj")
+    (tmp_path / "box.urdf").write_text(f"""<robot name="lidbox">
+ <link name="base_link"><visual><geometry><mesh filename="body.obj"/></geometry></visual></link>
+ <link name="link1"><visual><geometry><mesh filename="lid.obj"/></geometry></visual></link>
+ <joint name="hinge" type="revolute"><parent link="base_link"/><child link="link1"/>
+  <origin xyz="{hinge[0]} {hinge[1]} {hinge[2]}"/><axis xyz="0 -1 0"/><limit lower="0" upper="1.5"/></joint>
+</robot>
+""")
+    assert main(["import-urdf", str(tmp_path / "box.urdf"), "--out", str(tmp_path / "proj"), "--category",
+                 "lidbox"]) == 0
+    return Project.load(tmp_path / "proj")
+
+
+def test_propose_goes_through_the_guarded_refine(tmp_path, monkeypatch):
+    """`faom joint --propose` (faom.joints.propose_joint) refines each contact run through the
+    guarded refine_joint: with the local fit broken on purpose (every line moved 10 % of the
+    diagonal away) the proposal is still a contact run that check passes, not the broken line."""
+    import faom.refine
+    from faom.check import check_line
+    from faom.joints import propose_joint
+
+    p = _box_project(tmp_path)
+    truth = p.joint("hinge")
+    meshes = p.part_meshes()
+    lid = meshes["link1"].vertices
+    diag = p.diagonal(meshes)
+
+    def judge(spec):
+        model = build_model(p.part_names, [spec], meshes, p.name, p.path)
+        sw = Sweeper(model, spec.name, n_points=3000, meshes=meshes)
+        return check_line(sw, spec.name, "revolute", spec.origin, spec.axis, *spec.range()), sw
+
+    # the lid rests on the rim all round: it may open about any of the rim's four top edges
+    edges = [([x, 0.0, 0.1], [0.0, 1.0, 0.0]) for x in (-0.1, 0.1)] + [([0.0, y, 0.1], [1.0, 0.0, 0.0])
+                                                                       for y in (-0.08, 0.08)]
+    assert any(np.allclose(e[0], truth.origin) for e in edges)
+    spec, _ = propose_joint(p, "hinge", "revolute", "base_link", "link1", (0.0, 1.5))
+    errs = [line_errors(np.array(o), np.array(a), spec.origin, spec.axis, lid) for o, a in edges]
+    assert min(max(ang, dist / diag * 100) for ang, dist in errs) < 1.0, errs  # 1 deg and 1 % diag
+    assert judge(spec)[0].ok
+
+    local = faom.refine.refine_revolute
+
+    def broken(sw, origin, axis, lower, upper, opt=None):
+        fit = local(sw, origin, axis, lower, upper, opt)
+        fit.origin = fit.origin + np.array([0.0, 0.0, 0.1]) * sw.diag  # 10 % diag above the lid
+        return fit
+
+    monkeypatch.setattr(faom.refine, "refine_revolute", broken)
+    spec2, _ = propose_joint(p, "hinge", "revolute", "base_link", "link1", (0.0, 1.5))
+    row, sw = judge(spec2)
+    far = float(np.linalg.norm(np.cross(spec2.origin - spec.origin, spec.axis)))
+    print(f"\nbroken local fit: proposal {far / diag * 100:.2f}% diag from the good one, check {row.rating:.2f}")
+    assert row.rating <= 1.0, row.failures  # a contact run kept by the guard, not a line 10 % off

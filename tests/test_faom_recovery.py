@@ -6,18 +6,24 @@ off, refined, compared with the URDF), on a subset that covers each way it faile
   a category without a template), seeds 0, 1, 2;
 - prismatic joints: a drawer (drawer_19179, seeds 0, 1, 2) and a cabinet's door + drawer
   (storagefurniture_46236);
-- four hinges on one body (box_100676's flaps; the eyeglasses' hinges, 0.89 / 0.98 % off for
-  every seed, are in the full table: 2.5 min per seed is too slow for the suite);
-- URDF axes the parts cannot turn about (stapler_103299, microwave_7128): check on the URDF's
-  own line fails, with the figures faom.recovery.KNOWN_REASONS states;
+- four hinges on one body (box_100676's flaps);
+- a guess tilted 9.7 deg whose candidates were all filtered out by their distance at the child's
+  ends (refrigerator_11178 seed 1: 2.9 % diag off before, rated 6.41 by check);
+- joints check cannot place (refine must say "ambiguous", and be right: check passes the URDF's
+  line too, and the two lines are farther apart than the criteria): a door that is one quad
+  (door_8877), a rocker switch turning 0.31 rad (switch_100952) and a pot lid lifted off
+  (kitchen_pot_100015, prismatic);
+- URDF axes the parts cannot turn about (stapler_103299, microwave_7128, oven_7138,
+  refrigerator_11846): check on the URDF's own line fails, with the figures of ``EXCUSED``;
 - a real scan's cap turning about its symmetry axis (black_marker, split across its axis):
   check fails a drifting axis, refine keeps the right one and brings a drifted one back.
 
-The criteria are this file's own: every revolute and prismatic joint within 2 deg and, for
-revolute joints, 1 % of the diagonal (the largest distance between the two axis lines over the
-child's extent), unless check rates the URDF's own line as failing; and refine never returns a
-line that check rates worse than the one it started from (full table of the 28 models x 3
-seeds: ``python -m faom.recovery``).
+The criteria are this file's own (``MAX_AXIS_DEG``, ``MAX_LINE_DIAG``, ``EXCUSED``,
+``AMBIGUOUS``): every revolute and prismatic joint within 2 deg and, for revolute joints, 1 % of
+the diagonal (the largest distance between the two axis lines over the child's extent), unless
+check rates the URDF's own line as failing (``EXCUSED``) or refine says, rightly, that check
+cannot place it (``AMBIGUOUS``); and refine never returns a line that check rates worse than
+the one it started from (full table of the 28 models x 3 seeds: ``python -m faom.recovery``).
 """
 
 from __future__ import annotations
@@ -29,17 +35,72 @@ import trimesh
 from faom.check import check_line, check_project
 from faom.cli import main
 from faom.project import JointSpec, Project, build_model
-from faom.recovery import KNOWN_REASONS, recover_model, table
-from faom.refine import RefineOptions, line_errors, refine_joint
+from faom.recovery import recover_model, table
+from faom.refine import RefineOptions, line_errors, perturb, refine_joint
 from faom.sweep import Sweeper
+from reart_data.model import ArticulatedModel
 
 MAX_AXIS_DEG = 2.0      # the criteria of this test, not faom's
 MAX_LINE_DIAG = 0.01
 
+#: Joints whose URDF line fails the model's own check, and how (``python -m faom.recovery --truth``,
+#: 6000 samples, default tolerances pen 0.5 % / gap 1 % of the diagonal): (measure that fails, why).
+EXCUSED = {
+    # both hinges pass through the model origin, 0.11 / 0.22 units from the moving parts
+    # (mobility_v2.json puts the hinge 0.79 units away): pen 5.28 % / 2.33 %, gap 6.74 % / 18.74 %
+    ("stapler_103299", "joint_0"): ("pen+gap", "URDF hinge through the model origin, 0.11 units from the body"),
+    ("stapler_103299", "joint_1"): ("pen+gap", "URDF hinge through the model origin, 0.22 units from the lid"),
+    # the door axis lies 0.6 % diag outside the door's side face: its hinge edge lifts, gap 1.96 %
+    ("microwave_7128", "joint_0"): ("gap", "door axis outside the door's side face"),
+    # a button (0.012 stroke) pushed in penetrates 0.60 % whatever the direction
+    ("microwave_7128", "joint_1"): ("pen", "button penetrates its housing"),
+    # door / lid touching its body only away from the hinge: gap 1.13 % / 1.57 % / 2.23 %
+    ("oven_7138", "joint_0"): ("gap", "the door's samples near the axis float 0.8 % diag off the body"),
+    ("toilet_102622", "joint_0"): ("gap", "the lid touches the bowl only away from the hinge"),
+    ("trash_can_102155", "joint_2"): ("gap", "the lid touches the can only away from the hinge"),
+    # sweeps through the parent: pen 1.61 % / 1.10 % (the door's inset part behind the hinge
+    # line sweeps into the body's side wall), laptops 1.36 % / 1.41 % (the screen's knuckle
+    # through the base's), stapler_press 1.55 %, washing machine 1.63 % (and gap 1.26 %)
+    ("refrigerator_11846", "joint_0"): ("pen", "the door's inset part sweeps into the side wall"),
+    ("refrigerator_11846", "joint_1"): ("pen", "the door's inset part sweeps into the side wall"),
+    ("laptop_10040", "joint_1"): ("pen", "the screen's knuckle sweeps through the base's"),
+    ("laptop_rotate_10098", "joint_1"): ("pen", "the screen's knuckle sweeps through the base's"),
+    ("stapler_press_102990", "joint_1"): ("pen", "the arm sweeps into the base"),
+    ("washing_machine_103480", "joint_6"): ("pen", "the door sweeps into the body"),
+}
+
+#: Joints check cannot place: refine must say "ambiguous" (and it is, when check passes the URDF
+#: line too). Figures of the recovery run (docs/faom.md): door_8877 is one quad, its URDF hinge lies
+#: 0.87 % diag past the quad's edge and 0.57 % off its plane; check rates it 0.90 and passes lines
+#: 2 % diag around it (0.87-1.08 in three of eight directions), refine's line 1.33 % off rates 0.04;
+#: the pot lid, lifted off, loses its contact along any direction (URDF lift rated 0.61, the guess
+#: 5 deg off 0.55: kept); the switch's rocker turns 0.31 rad: check passes lines 9 % from the URDF's
+#: (0.00) and the URDF's (0.84); coffee_machine_102145's flap turns 0.7 rad about a line 4.7 % diag
+#: from it, and guesses 3 % off pass check (0.5-0.7).
+AMBIGUOUS = {("door_8877", "joint_1"), ("kitchen_pot_100015", "joint_0"), ("switch_100952", "joint_0"),
+             ("coffee_machine_102145", "joint_3")}
+
+
+def _judge(model: str, joint: str, jtype: str, axis_deg: float, dist: float, truth_failures: str,
+           ambiguous: str, rating_after: float) -> None:
+    """This file's criteria for one refined revolute / prismatic joint."""
+    if axis_deg <= MAX_AXIS_DEG and (jtype == "prismatic" or dist <= MAX_LINE_DIAG):
+        return
+    where = f"{model} {joint}: axis {axis_deg:.2f} deg, line {dist * 100:.2f}% diag off"
+    if (model, joint) in EXCUSED:
+        assert truth_failures, f"{where}, excused but the URDF's line passes check"
+        return
+    assert (model, joint) in AMBIGUOUS, f"{where} (not recovered, not excused)"
+    assert ambiguous, f"{where}, and refine did not say the joint is ambiguous"
+    assert not truth_failures and rating_after <= 1.0, f"{where}: 'ambiguous' but check fails a line"
+
+
 CASES = [("articulated_dev", "dishwasher_11700", 0), ("articulated_dev", "dishwasher_11700", 1),
          ("articulated_dev", "dishwasher_11700", 2), ("articulated_dev", "drawer_19179", 0),
          ("articulated_dev", "drawer_19179", 1), ("articulated_dev", "drawer_19179", 2),
-         ("articulated", "storagefurniture_46236", 0), ("articulated", "box_100676", 0)]
+         ("articulated", "storagefurniture_46236", 0), ("articulated", "box_100676", 0),
+         ("articulated_dev", "refrigerator_11178", 1), ("articulated_dev", "door_8877", 0),
+         ("articulated_dev", "switch_100952", 0)]
 
 
 @pytest.mark.parametrize("folder,name,seed", CASES, ids=[f"{n}-seed{s}" for _, n, s in CASES])
@@ -51,29 +112,49 @@ def test_recover_joints(real_data, tmp_path, folder, name, seed):
         assert r.guess_deg >= 5.0 - 1e-6  # the guess really was off
         # refine never returns a line check rates worse than its start
         assert r.rating_after <= r.rating_before + 1e-9, f"{name} {r.joint}: {r.rating_before} -> {r.rating_after}"
-        if r.type not in ("revolute", "prismatic"):
-            continue
-        assert not r.truth_failures, f"{name} {r.joint}: the URDF's line fails check: {r.truth_failures}"
-        assert r.axis_deg <= MAX_AXIS_DEG, f"{name} {r.joint}: axis {r.axis_deg:.2f} deg off"
-        if r.type == "revolute":
-            assert r.dist <= MAX_LINE_DIAG, f"{name} {r.joint}: line {r.dist * 100:.2f}% diag off"
+        if r.type in ("revolute", "prismatic"):
+            dist = 0.0 if r.type == "prismatic" else r.dist
+            _judge(name, r.joint, r.type, r.axis_deg, dist, r.truth_failures, r.ambiguous, r.rating_after)
 
 
-@pytest.mark.parametrize("name", sorted({m for m, _ in KNOWN_REASONS}))
-def test_unrecoverable_urdf_axes_fail_check(real_data, tmp_path, name, capsys):
-    """Where a URDF axis is not recovered, sweeping the URDF's own joint shows why."""
-    assert main(["import-urdf", str(real_data / "articulated" / name / "mobility.urdf"), "--out",
+def test_pot_lid_lift_is_recovered_or_called_ambiguous(real_data):
+    """A lid lifted off its pot (prismatic): it loses its contact along any direction, so check
+    rates the URDF lift 0.61 and a lift 5 deg off it 0.55; refine must not return the tilted one
+    silently. Straight from the URDF (1500 samples: seconds)."""
+    model = ArticulatedModel.from_urdf(real_data / "articulated_dev" / "kitchen_pot_100015" / "mobility.urdf")
+    sw = Sweeper(model, "joint_0", n_points=1500)
+    j = model.joints["joint_0"]
+    T = model.link_poses({n: 0.0 for n in model.movable_joints})[j.parent] @ j.T_parent_joint
+    o, a = T[:3, 3], T[:3, :3] @ j.axis
+    truth = check_line(sw, "joint_0", "prismatic", o, a, j.lower, j.upper)
+    og, ag = perturb(o, a, sw.diag, np.random.default_rng(0))
+    fit = refine_joint(sw, "prismatic", og, ag, j.lower, j.upper, RefineOptions(tighten=False))
+    ang, _ = line_errors(o, a, fit.origin, fit.axis, sw.moving_mesh.vertices)
+    print(f"\naxis {ang:.2f} deg off; check {fit.rating_before:.2f} -> {fit.rating_after:.2f}; URDF line "
+          f"{truth.rating:.2f}; {fit.ambiguous or 'not ambiguous'}")
+    assert fit.rating_after <= fit.rating_before + 1e-9
+    _judge("kitchen_pot_100015", "joint_0", "prismatic", ang, 0.0, "; ".join(truth.failures), fit.ambiguous,
+           fit.rating_after)
+
+
+@pytest.mark.parametrize("folder,name", [("articulated", "stapler_103299"), ("articulated", "microwave_7128"),
+                                         ("articulated_dev", "oven_7138"), ("articulated", "refrigerator_11846")])
+def test_unrecoverable_urdf_axes_fail_check(real_data, tmp_path, folder, name):
+    """Where a URDF axis is excused, sweeping the URDF's own joint fails check the way EXCUSED says."""
+    assert main(["import-urdf", str(real_data / folder / name / "mobility.urdf"), "--out",
                  str(tmp_path / name)]) == 0
     p = Project.load(tmp_path / name)
-    joints = [j for m, j in KNOWN_REASONS if m == name]
-    rep = check_project(p, joints=joints, n_points=3000, volume=False, pen_tol=0.004, gap_tol=0.008)
-    assert "tolerances pen 0.4% gap 0.8% of it" in rep.table()  # the tolerances used, not the defaults
+    joints = [j for m, j in EXCUSED if m == name]
+    rep = check_project(p, joints=joints, n_points=3000, volume=False)
+    assert "tolerances pen 0.5% gap 1% of it" in rep.table()
+    assert {r.joint for r in rep.joints} == set(joints)
     for row in rep.joints:
         assert not row.ok, f"{name} {row.joint}: the URDF joint passes check"
-        if name == "microwave_7128":
-            assert row.gap > 0.01 * rep.diag  # the door's hinge edge comes away from the body
-        else:
-            assert row.pen > 0.01 * rep.diag and row.gap > 0.05 * rep.diag
+        measure = EXCUSED[(name, row.joint)][0]
+        if "pen" in measure:
+            assert row.pen > 0.005 * rep.diag, (name, row.joint, row.pen / rep.diag)
+        if "gap" in measure:
+            assert row.gap > 0.01 * rep.diag, (name, row.joint, row.gap / rep.diag)
 
 
 def _marker_cap(real_data):
