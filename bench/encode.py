@@ -83,7 +83,7 @@ def main() -> None:
     import OpenEXR
 
     from reart_data import image_io
-    from reart_data.shards import DEPTH_SCALE, encode_sample, nocs_preview
+    from reart_data.shards import DEPTH_SCALE, encode_labels, encode_sample, finite_box, nocs_preview
 
     samples = make_samples(args.images)
     ms, kb, _ = timed(lambda s: b"".join(encode_sample(s).values()), samples, args.repeat)
@@ -93,8 +93,10 @@ def main() -> None:
         ("depth.png", lambda s: image_io.encode_depth_png(s.depth, DEPTH_SCALE)),
         ("instance.png", lambda s: image_io.encode_label_png(s.instance)),
         ("part.png", lambda s: image_io.encode_label_png(s.part)),
-        ("nocs.exr", lambda s: image_io.encode_exr(s.nocs)),
+        ("nocs.exr (object box)", lambda s: image_io.encode_exr(s.nocs, window=finite_box(s.nocs) or (0, 0, 1, 1))),
+        ("nocs.exr (whole image)", lambda s: image_io.encode_exr(s.nocs)),
         ("nocs.png (incl. preview)", lambda s: image_io.encode_color(nocs_preview(s.nocs))),
+        ("json", lambda s: encode_labels(s.labels)),
     ]:
         ms, kb, _ = timed(fn, samples, args.repeat)
         print(f"  {name:26s} {ms:6.2f} ms {kb:8.1f} kB")

@@ -286,11 +286,29 @@ def decode_exr(data: bytes, where: str | Path = "<bytes>") -> np.ndarray:
         raise InputError(f"cannot read EXR ({str(e).strip().splitlines()[0]})", where) from None
     names = set(channels)
     if len(names) == 1:
-        return channels.popitem()[1].astype(np.float32, copy=False)
-    for order in (("R", "G", "B"), ("R", "G", "B", "A")):
-        if names == set(order):
-            return np.stack([channels[c] for c in order], axis=-1).astype(np.float32, copy=False)
-    raise InputError(f"unsupported EXR channels {sorted(names)} (expected one channel, RGB or RGBA)", where)
+        out = channels.popitem()[1].astype(np.float32, copy=False)
+    else:
+        order = next((o for o in (("R", "G", "B"), ("R", "G", "B", "A")) if names == set(o)), None)
+        if order is None:
+            raise InputError(f"unsupported EXR channels {sorted(names)} (expected one channel, RGB or RGBA)",
+                             where)
+        out = np.stack([channels[c] for c in order], axis=-1).astype(np.float32, copy=False)
+    return _display_window(out, f.header(), where)
+
+
+def _display_window(data: np.ndarray, header: dict, where: str | Path) -> np.ndarray:
+    """The pixels of an EXR's display window: its data window placed in it, NaN elsewhere."""
+    (dx0, dy0), (dx1, dy1) = (np.asarray(v, int) for v in header["dataWindow"])
+    (wx0, wy0), (wx1, wy1) = (np.asarray(v, int) for v in header.get("displayWindow", header["dataWindow"]))
+    if (dx0, dy0, dx1, dy1) == (wx0, wy0, wx1, wy1):
+        return data
+    if wx1 < wx0 or wy1 < wy0 or (wx1 - wx0 + 1) * (wy1 - wy0 + 1) > 1 << 28:
+        raise InputError(f"EXR display window {wx0},{wy0}..{wx1},{wy1} is empty or too large", where)
+    out = np.full((wy1 - wy0 + 1, wx1 - wx0 + 1, *data.shape[2:]), np.nan, np.float32)
+    x0, y0, x1, y1 = max(dx0, wx0), max(dy0, wy0), min(dx1, wx1) + 1, min(dy1, wy1) + 1
+    if x1 > x0 and y1 > y0:
+        out[y0 - wy0:y1 - wy0, x0 - wx0:x1 - wx0] = data[y0 - dy0:y1 - dy0, x0 - dx0:x1 - dx0]
+    return out
 
 
 def save_exr(path: str | Path, array: np.ndarray) -> None:
@@ -302,8 +320,12 @@ def save_exr(path: str | Path, array: np.ndarray) -> None:
     atomic_write_bytes(path, encode_exr(array, path))
 
 
-def encode_exr(array: np.ndarray, where: str | Path = "<bytes>") -> bytes:
-    """:func:`save_exr` into memory: EXR bytes."""
+def encode_exr(array: np.ndarray, where: str | Path = "<bytes>",
+               window: tuple[int, int, int, int] | None = None) -> bytes:
+    """:func:`save_exr` into memory: EXR bytes. ``window`` ``(x0, y0, x1, y1)`` (pixels, max
+    exclusive, not empty): store only that box, as the EXR's data window inside the full image
+    (the display window); :func:`decode_exr` gives NaN outside it. For maps that are NaN outside
+    a box (NOCS off the objects): the bytes and time follow the box."""
     import io
 
     import OpenEXR
@@ -320,9 +342,17 @@ def encode_exr(array: np.ndarray, where: str | Path = "<bytes>") -> bytes:
         raise InputError(f"EXR data must be (H, W) or (H, W, 3|4), got {array.shape}", path)
     # Interleaved RGB(A) is handed over whole (the binding splits it into R, G, B(, A): the same
     # file as three planes, without copying them out first).
+    header = {"compression": OpenEXR.ZIP_COMPRESSION, "type": OpenEXR.scanlineimage}
+    if window is not None:
+        H, W = array.shape[:2]
+        x0, y0, x1, y1 = (int(v) for v in window)
+        if not (0 <= x0 < x1 <= W and 0 <= y0 < y1 <= H):
+            raise InputError(f"EXR window {window} is empty or outside the {W}x{H} image", path)
+        array = array[y0:y1, x0:x1]
+        header |= {"dataWindow": (np.array([x0, y0], np.int32), np.array([x1 - 1, y1 - 1], np.int32)),
+                   "displayWindow": (np.array([0, 0], np.int32), np.array([W - 1, H - 1], np.int32))}
     a = np.ascontiguousarray(array, dtype=np.float32)
     channels = {"".join(_EXR_NAMES[nch]) if nch > 1 else _EXR_NAMES[1][0]: a}
-    header = {"compression": OpenEXR.ZIP_COMPRESSION, "type": OpenEXR.scanlineimage}
     buf = io.BytesIO()
     try:
         OpenEXR.File(header, channels).write(buf)

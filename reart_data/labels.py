@@ -9,13 +9,15 @@ units (they do not depend on scale) and say so.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from .transforms import apply, axis_angle, make_T
 
-SCHEMA = "reart-data/sample/2"   # 2: amodal masks (mask_all, bbox_all, pixels_truncated)
+SCHEMA = "reart-data/sample/3"   # 3: NOCS EXR over the object box (its data window), one-line JSON
+#                                  2: amodal masks (mask_all, bbox_all, pixels_truncated)
 # Map members of a sample, by suffix: (dtype, channels, meaning).
 MAPS = {
     "rgb": "colour, (H, W, 3) uint8 RGB",
@@ -119,6 +121,8 @@ def joint_motion(joint_type: str, axis: np.ndarray, origin: np.ndarray, delta: f
 
 def round_floats(x, digits: int = 7):
     """JSON-friendly copy of nested lists/dicts/arrays with floats rounded (stable bytes)."""
+    if type(x) is float:  # the common leaf first (a label document is mostly floats)
+        return round(x, digits) + 0.0 if math.isfinite(x) else None
     if isinstance(x, dict):
         return {k: round_floats(v, digits) for k, v in x.items()}
     if isinstance(x, list | tuple):

@@ -18,12 +18,22 @@ from .errors import InputError
 def rle_counts(mask: np.ndarray) -> list[int]:
     """Uncompressed COCO RLE counts of a 2D mask: run lengths over the column-major (Fortran)
     pixel order, starting with a run of zeros (0 when the first pixel is set)."""
-    flat = np.asarray(mask, bool).ravel(order="F")
-    if flat.size == 0:
+    mask = np.asarray(mask, bool)
+    if mask.size == 0:
         return []
-    change = np.flatnonzero(flat[1:] != flat[:-1]) + 1
-    counts = np.diff(np.concatenate([[0], change, [flat.size]])).tolist()
-    return [0, *counts] if flat[0] else counts
+    # Only the columns holding set pixels are scanned: in column-major order they are one
+    # stretch of the pixels, the columns before and after it add to the first and last runs.
+    cols = np.flatnonzero(mask.any(axis=0))
+    if len(cols) == 0:
+        return [mask.size]
+    h = mask.shape[0]
+    flat = mask[:, cols[0]:cols[-1] + 1].ravel(order="F")
+    change = np.flatnonzero(flat[1:] != flat[:-1]) + 1 + int(cols[0]) * h
+    edges = [int(cols[0]) * h] if flat[0] else []  # the stretch starts with a set pixel
+    end = (int(cols[-1]) + 1) * h
+    tail = [end] if flat[-1] and end < mask.size else []  # ... and ends with one before the last column
+    counts = np.diff(np.concatenate([[0], edges, change, tail, [mask.size]])).tolist()
+    return counts
 
 
 def counts_to_string(counts: Sequence[int]) -> str:

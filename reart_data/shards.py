@@ -1,7 +1,8 @@
 """Webdataset-style tar shards of samples, the dataset manifest, and a streaming reader.
 
 A shard ``NNNNNN.tar`` holds, per sample key ``KKKKKKKK``, the members ``KKKKKKKK.rgb.png``,
-``.depth.png`` (uint16 mm), ``.instance.png``, ``.part.png`` (uint16), ``.nocs.exr`` (float32),
+``.depth.png`` (uint16 mm), ``.instance.png``, ``.part.png`` (uint16), ``.nocs.exr`` (float32, the
+object pixels' box as its data window),
 ``.nocs.png`` (8-bit, for viewing) and ``.json`` (the labels), in that order. Tar headers are
 fixed (mtime 0, uid/gid 0, mode 0644) so equal samples give equal bytes. A shard is written to a
 temporary name and renamed: it exists whole or not at all. ``manifest.json`` beside the shards
@@ -38,29 +39,54 @@ def shard_name(index: int) -> str:
     return f"{index:06d}.tar"
 
 
-def nocs_preview(nocs: np.ndarray) -> np.ndarray:
-    """8-bit RGB view of a NOCS map (black off objects)."""
-    # Channel by channel, then flat indices: ~8x cheaper than isfinite(nocs).all(-1) and a 2-D mask.
-    finite = np.flatnonzero(np.logical_and.reduce([np.isfinite(nocs[..., c]) for c in range(nocs.shape[-1])]))
+def finite_box(nocs: np.ndarray) -> tuple[int, int, int, int] | None:
+    """``(x0, y0, x1, y1)`` (max exclusive) around the pixels of a map with any finite channel,
+    None if there are none."""
+    finite = np.logical_or.reduce([np.isfinite(nocs[..., c]) for c in range(nocs.shape[-1])])
+    rows, cols = np.flatnonzero(finite.any(axis=1)), np.flatnonzero(finite.any(axis=0))
+    if len(rows) == 0:
+        return None
+    return int(cols[0]), int(rows[0]), int(cols[-1]) + 1, int(rows[-1]) + 1
+
+
+def nocs_preview(nocs: np.ndarray, box: tuple[int, int, int, int] | None = None) -> np.ndarray:
+    """8-bit RGB view of a NOCS map (black off objects); ``box``: where its finite pixels lie
+    (:func:`finite_box`; computed if not given)."""
     out = np.zeros(nocs.shape, np.uint8)
-    flat = nocs.reshape(-1, nocs.shape[-1])
-    out.reshape(flat.shape)[finite] = np.clip(np.rint(flat[finite] * 255.0), 0, 255).astype(np.uint8)
+    box = finite_box(nocs) if box is None else box
+    if box is None:
+        return out
+    x0, y0, x1, y1 = box
+    crop = nocs[y0:y1, x0:x1]
+    # Channel by channel, then flat indices: ~8x cheaper than isfinite(nocs).all(-1) and a 2-D mask.
+    finite = np.flatnonzero(np.logical_and.reduce([np.isfinite(crop[..., c]) for c in range(crop.shape[-1])]))
+    flat = crop.reshape(-1, crop.shape[-1])
+    part = np.zeros(crop.shape, np.uint8)
+    part.reshape(flat.shape)[finite] = np.clip(np.rint(flat[finite] * 255.0), 0, 255).astype(np.uint8)
+    out[y0:y1, x0:x1] = part
     return out
 
 
 def encode_sample(sample: Sample) -> dict[str, bytes]:
-    """The members of one sample as bytes, by suffix (see :data:`MEMBERS`)."""
+    """The members of one sample as bytes, by suffix (see :data:`MEMBERS`). The NOCS EXR holds
+    the box of the object pixels only (its data window; NaN outside it when read back)."""
     where = f"sample {sample.key}"
-    labels = round_floats(sample.labels)
+    box = finite_box(sample.nocs)
     return {
         "rgb.png": image_io.encode_color(sample.rgb, ".png", where),
         "depth.png": image_io.encode_depth_png(sample.depth, DEPTH_SCALE, where),
         "instance.png": image_io.encode_label_png(sample.instance, where),
         "part.png": image_io.encode_label_png(sample.part, where),
-        "nocs.exr": image_io.encode_exr(sample.nocs.astype(np.float32, copy=False), where),
-        "nocs.png": image_io.encode_color(nocs_preview(sample.nocs), ".png", where),
-        "json": (json.dumps(labels, indent=1, sort_keys=True) + "\n").encode("utf-8"),
+        "nocs.exr": image_io.encode_exr(sample.nocs.astype(np.float32, copy=False), where, box or (0, 0, 1, 1)),
+        "nocs.png": image_io.encode_color(nocs_preview(sample.nocs, box), ".png", where),
+        "json": encode_labels(sample.labels),
     }
+
+
+def encode_labels(labels: dict) -> bytes:
+    """The JSON member of a label document: floats rounded, keys sorted, one line (without an
+    indent the json module's C encoder runs: half the time of ``indent=1``, ``bench/encode.py``)."""
+    return (json.dumps(round_floats(labels), sort_keys=True) + "\n").encode("utf-8")
 
 
 def decode_sample(key: str, members: dict[str, bytes], where: str | Path) -> Sample:

@@ -67,14 +67,22 @@ def visible_mask(render_depth: np.ndarray, real_depth: np.ndarray, on_desk: np.n
 def blend_colour(rgb_obj: np.ndarray, rgb_bg: np.ndarray, visible: np.ndarray, sigma_px: float) -> np.ndarray:
     """Objects over the background; object pixels at the silhouette are mixed with the background."""
     out = rgb_bg.copy()
-    if not visible.any():
+    rows, cols = np.flatnonzero(visible.any(axis=1)), np.flatnonzero(visible.any(axis=0))
+    if len(rows) == 0:
         return out
-    alpha = visible.astype(np.float32)
+    # Work on the box around the visible pixels, widened past the blur's reach (the blur of a
+    # pixel sees the same neighbours, and the image border where the box meets it).
+    H, W = visible.shape
+    m = int(np.ceil(4.0 * sigma_px)) + 2
+    box = np.s_[max(rows[0] - m, 0):min(rows[-1] + 1 + m, H), max(cols[0] - m, 0):min(cols[-1] + 1 + m, W)]
+    vis = visible[box]
+    alpha = vis.astype(np.float32)
     if sigma_px > 0:
         alpha = cv2.GaussianBlur(alpha, (0, 0), sigma_px)
-        alpha = np.where(visible, np.clip(alpha * 2.0 - 0.0, 0.5, 1.0), 0.0)
-    a = alpha[visible][:, None]
-    out[visible] = np.clip(np.rint(a * rgb_obj[visible] + (1 - a) * rgb_bg[visible]), 0, 255).astype(np.uint8)
+        alpha = np.where(vis, np.clip(alpha * 2.0 - 0.0, 0.5, 1.0), 0.0)
+    a = alpha[vis][:, None]
+    bg = rgb_bg[box]
+    out[box][vis] = np.clip(np.rint(a * rgb_obj[box][vis] + (1 - a) * bg[vis]), 0, 255).astype(np.uint8)
     return out
 
 
@@ -118,7 +126,7 @@ def sensor_depth(depth: np.ndarray, visible: np.ndarray, fx: float, rng: np.rand
     Works on the box around the visible pixels (plus a 2-pixel border for the silhouette test);
     the random draws are made over that box, so the result depends on the scene alone.
     """
-    out = depth.astype(np.float32).copy()
+    out = np.array(depth, dtype=np.float32)  # a copy, whatever the input dtype
     if not p.enabled or not visible.any():
         return out
     ys, xs = np.nonzero(visible)

@@ -5,7 +5,7 @@ plane at z = 0. The desk is a static plane there (infinite: whether an instance 
 real desk is decided by the caller from the support polygon), obstacles are static boxes.
 
 An instance is loaded from a *physics URDF* written by :func:`physics_urdf`: every link of the
-model, scaled to metres, its collision geometry the link's convex pieces (``samert.collision``),
+model, scaled to metres, its collision geometry the link's convex pieces (``reart_data.collision``),
 its mass and inertia those of the pieces at a uniform density. Joints are held at their sampled
 states by writing every joint as ``fixed`` at ``T_parent_joint @ T_joint_child(q)``: the state is
 exact (no motor compliance or drift), the instance falls as one rigid body, and the links stay
@@ -28,22 +28,22 @@ from __future__ import annotations
 
 import hashlib
 import logging
+import math
 import shutil
 import tempfile
 import time
 from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from xml.sax.saxutils import quoteattr
 
 import numpy as np
 import pybullet as pb
 
+from reart_data.collision import ConvexPieces
 from reart_data.errors import InputError
-from reart_data.model import ArticulatedModel
-from reart_data.transforms import invert, make_T, matrix_to_rpy
-
-from .collision import ConvexPieces
+from reart_data.model import ArticulatedModel, Joint
+from reart_data.transforms import invert, make_T
+from reart_data.urdf_write import UrdfInertial, UrdfLink, urdf_text
 
 log = logging.getLogger(__name__)
 
@@ -57,11 +57,15 @@ class PhysicsParams:
     Measured: a 2 cm box sinks and jitters at 1/120 s while 1/240 s holds 1-30 cm boxes
     (1/180 s also held them), hence the default step. Without rolling / spinning friction a slim
     13 cm cutter (1.8 cm across) rocked in place past the cap in 11 of 12 drops; with 1 mm, 0 of 12.
+    The cap: on the bundled assets (64 images, 17 settles, ``bench/generate.py --reuse 4``) every
+    drop that settled did so within 28-121 steps; the one that did not was still moving at 1500
+    and rejected there. 480 steps (2 s) leaves 4x the slowest settle and rejects such a drop
+    after a third of the time (its instance is dropped again, as before).
     """
 
     time_step: float = 1.0 / 240.0
     solver_iterations: int = 50
-    max_steps: int = 1500
+    max_steps: int = 480
     min_steps: int = 24
     quiet_steps: int = 12
     linear_tol: float = 0.005
@@ -125,52 +129,35 @@ def piece_inertia(pieces: ConvexPieces | None, scale: float, density: float) -> 
     return LinkInertia(mass, com, w, v)
 
 
-def _f(x: float) -> str:
-    return repr(float(x))
-
-
-def _origin(T: np.ndarray) -> str:
-    xyz = " ".join(_f(v) for v in T[:3, 3])
-    rpy = " ".join(_f(v) for v in matrix_to_rpy(T[:3, :3]))
-    return f'<origin xyz="{xyz}" rpy="{rpy}"/>'
-
-
 def physics_urdf(model: ArticulatedModel, pieces: Mapping[str, ConvexPieces], scale: float,
                  joint_state: Mapping[str, float] | None = None, density: float = 500.0) -> str:
     """URDF text of ``model`` for pybullet: metres (``scale`` metres per model unit), every joint
     fixed at its state in ``joint_state`` (actuated joints, model units / radians; missing ones at
     rest; mimic joints follow), collision = ``pieces[link]`` (its OBJ files, absolute paths), inertia
-    from the pieces at ``density`` (kg/m^3). Links without pieces get 1e-3 of the total mass."""
+    from the pieces at ``density`` (kg/m^3). Links without pieces get 1e-3 of the total mass.
+    Written by :func:`reart_data.urdf_write.urdf_text`."""
     states = model.joint_states(joint_state or {})
     inertias = {n: piece_inertia(pieces.get(n), scale, density) for n in model.links}
     total = sum(i.mass for i in inertias.values() if i is not None)
     if total <= 0:
         raise InputError("no collision pieces with volume: cannot simulate", model.source or model.name)
     size = float(np.linalg.norm(model.object_norm.extents)) * scale
-    out = [f"<robot name={quoteattr(model.name)}>"]
+    links = []
     for name in model.links:
         inert = inertias[name]
         if inert is None:
             m = 1e-3 * total
             inert = LinkInertia(m, np.zeros(3), np.full(3, m * (0.05 * size) ** 2), np.eye(3))
-        T_in = make_T(inert.axes, inert.com)
-        ixx, iyy, izz = (_f(v) for v in inert.principal)
-        out.append(f"<link name={quoteattr(name)}><inertial>{_origin(T_in)}<mass value=\"{_f(inert.mass)}\"/>"
-                   f"<inertia ixx=\"{ixx}\" iyy=\"{iyy}\" izz=\"{izz}\" ixy=\"0\" ixz=\"0\" iyz=\"0\"/>"
-                   "</inertial>")
         cp = pieces.get(name)
-        for path in (cp.obj_paths if cp is not None else ()):
-            s = _f(scale)
-            out.append(f"<collision><geometry><mesh filename={quoteattr(str(path))} "
-                       f"scale=\"{s} {s} {s}\"/></geometry></collision>")
-        out.append("</link>")
+        links.append(UrdfLink(name, UrdfInertial(inert.mass, make_T(inert.axes, inert.com), np.diag(inert.principal)),
+                              collisions=[str(p) for p in (cp.obj_paths if cp is not None else ())],
+                              collision_scale=scale))
+    joints = []
     for name, joint in model.joints.items():
         T = np.array(joint.T_parent_child(states.get(name, 0.0)))
         T[:3, 3] *= scale
-        out.append(f"<joint name={quoteattr(name)} type=\"fixed\">{_origin(T)}"
-                   f"<parent link={quoteattr(joint.parent)}/><child link={quoteattr(joint.child)}/></joint>")
-    out.append("</robot>")
-    return "\n".join(out)
+        joints.append(Joint(name, "fixed", joint.parent, joint.child, T, joint.axis))
+    return urdf_text(model.name, links, joints)
 
 
 # -------------------------------------------------------------------------------------- world
@@ -321,7 +308,7 @@ class PhysicsWorld:
             moving = []
             for bid in ids:
                 v, w = pb.getBaseVelocity(bid, physicsClientId=c)
-                lv, av = float(np.linalg.norm(v)), float(np.linalg.norm(w))
+                lv, av = math.hypot(*v), math.hypot(*w)
                 lin, ang = max(lin, lv), max(ang, av)
                 if lv >= P.linear_tol or av >= P.angular_tol:
                     moving.append(bid)

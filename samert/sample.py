@@ -69,8 +69,7 @@ class SampleMaker:
         self._renderer = renderer
         self._models: dict[str, ArticulatedModel] = {}
         self._meshes: dict[tuple, list[RenderMesh]] = {}
-        self._frame_key: tuple | None = None
-        self._frame_data: dict = {}
+        self._frame_data: dict[tuple, dict] = {}  # per background (re-placed arrangements visit several)
 
     # ----------------------------------------------------------------------------- caches
     def model(self, urdf_path: str) -> ArticulatedModel:
@@ -86,20 +85,24 @@ class SampleMaker:
         return self._renderer
 
     def frame_data(self, frame: RGBDFrame, desk_plane) -> dict:
-        """Per-background work done once: camera points, valid pixels, the desk-plane pixel mask."""
+        """Per-background work done once: camera points, valid pixels, the desk-plane pixel mask
+        (kept for the last 16 backgrounds: re-placed arrangements move between a few desks)."""
         plane = None
         if desk_plane is not None:
             plane = (tuple(np.asarray(desk_plane[0]).tolist()), float(desk_plane[1]))
         key = (id(frame), frame.name, plane)
-        if key != self._frame_key:
+        fd = self._frame_data.get(key)
+        if fd is None or fd["frame"] is not frame:
             pts = frame.points().astype(np.float32)
             valid = np.isfinite(frame.depth)
             on_desk = None
             if plane is not None:
                 on_desk = desk_pixels(pts, plane[0], plane[1], self.params.composite.desk_band_m)
-            self._frame_data = {"frame": frame, "valid": valid, "points": pts, "on_desk": on_desk, "plane": plane}
-            self._frame_key = key
-        return self._frame_data
+            if len(self._frame_data) >= 16:
+                self._frame_data.pop(next(iter(self._frame_data)))
+            fd = {"frame": frame, "valid": valid, "points": pts, "on_desk": on_desk, "plane": plane}
+            self._frame_data[key] = fd
+        return fd
 
     def _link_meshes(self, inst: PlacedInstance, link: str, texture: dict | None) -> list[RenderMesh]:
         tex_key = None if texture is None else repr(sorted(texture.items()))
@@ -172,9 +175,11 @@ class SampleMaker:
         depth = frame.depth.copy()
         depth[visible] = out.depth[visible]
         depth = sensor_depth(depth, visible, frame.intrinsics.fx, rng, p.sensor)
-        instance = np.where(visible, out.instance_id, 0).astype(np.uint16)
-        part = np.where(visible, out.part_id, 0).astype(np.uint16)
-        nocs = np.where(visible[..., None], out.nocs, np.nan).astype(np.float32)
+        hidden = ~visible  # the render's own maps (fresh per render), hidden pixels cleared in place
+        instance, part, nocs = out.instance_id, out.part_id, out.nocs
+        instance[hidden] = 0
+        part[hidden] = 0
+        nocs[hidden] = np.nan
         times["composite"] += time.perf_counter() - t0
 
         t0 = time.perf_counter()
@@ -283,13 +288,22 @@ class SampleMaker:
             "depth_sensor_model": self.params.sensor.enabled,
             "instances": [],
         }
+        H, W = inst_vis.shape
         for inst in scene.instances:
             model = self.model(inst.urdf_path)
             s = inst.scale
             empty = Silhouette(np.zeros(inst_vis.shape, bool))
             sil = amodal.get((inst.instance_id, None), empty)
-            m_vis = inst_vis == inst.instance_id
-            n_all, n_vis = int(sil.mask.sum()), int(m_vis.sum())
+            # The instance's visible pixels lie inside its amodal silhouette (the same triangles,
+            # the same rasterisation): count them over the silhouette's box only.
+            x0, y0, x1, y1 = (0, 0, W, H) if sil.box is None else sil.box
+            win = (slice(max(y0, 0), min(max(y1, 0), H)), slice(max(x0, 0), min(max(x1, 0), W)))
+            m_vis = inst_vis[win] == inst.instance_id
+            n_all, n_vis = int(sil.mask[win].sum()), int(m_vis.sum())
+            bbox_vis = box_2d(m_vis)
+            if bbox_vis is not None:
+                bbox_vis = [bbox_vis[0] + win[1].start, bbox_vis[1] + win[0].start,
+                            bbox_vis[2] + win[1].start, bbox_vis[3] + win[0].start]
             n_whole = n_all + sil.truncated
             T_naocs = T_cam_nocs(inst.T_cam_model, s, model.object_norm.T_nocs_frame)
             entry = {
@@ -299,7 +313,7 @@ class SampleMaker:
                 "naocs": {"center": model.object_norm.center.tolist(), "diagonal": model.object_norm.scale,
                           "extents": model.object_norm.extents.tolist(), "units": "model"},
                 "naocs_pose": nocs_pose(T_naocs),
-                "bbox_visible": box_2d(m_vis), "pixels_visible": n_vis, **_amodal_fields(sil),
+                "bbox_visible": bbox_vis, "pixels_visible": n_vis, **_amodal_fields(sil),
                 "visibility": n_vis / n_whole if n_whole else 0.0,
                 "parts": [], "joints": [],
             }
@@ -307,7 +321,7 @@ class SampleMaker:
                 pid = model.part_ids[link]
                 norm = model.part_norms[link]
                 T = T_cam_nocs(inst.T_cam_link[link], s, model.T_nocs_link(link))
-                p_vis = int((m_vis & (part_vis == pid)).sum())
+                p_vis = int((m_vis & (part_vis[win] == pid)).sum())
                 entry["parts"].append({
                     "part_id": pid, "link": link, "name": link,
                     "T_cam_link": inst.T_cam_link[link].tolist(),

@@ -5,10 +5,20 @@ from __future__ import annotations
 
 import cv2
 import numpy as np
+import pytest
 
 from reart_data import image_io
+from reart_data.errors import InputError
 from reart_data.labels import Sample
-from reart_data.shards import encode_sample, iter_samples, nocs_preview, write_encoded_shard, write_shard
+from reart_data.rle import rle_counts
+from reart_data.shards import (
+    encode_sample,
+    finite_box,
+    iter_samples,
+    nocs_preview,
+    write_encoded_shard,
+    write_shard,
+)
 
 
 def _rng():
@@ -81,3 +91,37 @@ def test_a_shard_from_pre_encoded_members_is_the_same_file(tmp_path):
     for s, back in zip(samples, iter_samples(tmp_path / "b.tar"), strict=True):
         assert np.array_equal(back.rgb, s.rgb) and np.array_equal(back.instance, s.instance)
         assert np.array_equal(back.nocs.view(np.uint32), s.nocs.view(np.uint32))
+
+
+def test_nocs_exr_holds_the_object_box_and_reads_back_whole():
+    """encode_sample stores the NOCS over the box of its finite pixels (the EXR's data window):
+    it decodes bit for bit to the whole map, NaN outside; an empty map too."""
+    nocs = np.full((48, 64, 3), np.nan, np.float32)
+    nocs[10:30, 20:41] = _rng().uniform(0, 1, (20, 21, 3))
+    nocs[31, 5, 2] = 0.25  # a lone finite channel widens the box
+    for n in (nocs, np.full((48, 64, 3), np.nan, np.float32)):
+        sample = Sample("00000000", np.zeros((48, 64, 3), np.uint8), np.full((48, 64), np.nan, np.float32),
+                        np.zeros((48, 64), np.uint16), np.zeros((48, 64), np.uint16), n, {"k": 1.5})
+        data = encode_sample(sample)["nocs.exr"]
+        back = image_io.decode_exr(data)
+        assert back.shape == n.shape and np.array_equal(back.view(np.uint32), n.view(np.uint32))
+    assert finite_box(nocs) == (5, 10, 41, 32)
+    assert len(image_io.encode_exr(nocs, window=finite_box(nocs))) < len(image_io.encode_exr(nocs))
+    with pytest.raises(InputError, match="window"):
+        image_io.encode_exr(nocs, window=(3, 3, 3, 9))
+
+
+def test_rle_counts_scan_only_the_set_columns_and_match_the_plain_runs():
+    def plain(mask):  # every pixel in column-major order
+        flat = mask.ravel(order="F")
+        change = np.flatnonzero(flat[1:] != flat[:-1]) + 1
+        counts = np.diff(np.concatenate([[0], change, [flat.size]])).tolist()
+        return [0, *counts] if flat[0] else counts
+
+    g = _rng()
+    for _ in range(400):
+        h, w = (int(v) for v in g.integers(1, 9, 2))
+        m = g.random((h, w)) < g.choice([0.0, 0.2, 0.6, 1.0])
+        m[:, : int(g.integers(0, w + 1))] = False
+        assert rle_counts(m) == plain(m)
+    assert rle_counts(np.zeros((3, 4), bool)) == [12] and rle_counts(np.ones((3, 4), bool)) == [0, 12]

@@ -257,3 +257,18 @@ def test_unknown_platform_is_one_clear_line():
                          capture_output=True, text=True, timeout=120)
     assert out.returncode == 2 and "Traceback" not in out.stderr
     assert "REART_GL_PLATFORM='vulkan': expected 'egl' or 'osmesa'" in out.stderr
+
+
+def test_silhouettes_drawn_together_are_each_drawn_alone():
+    """The gl back end draws up to 32 groups in one pass (one bit each, ORed): overlapping groups
+    keep their own pixels, exactly those of a pass per group."""
+    _, items = _two_part_scene()
+    groups = [[items[0]], [items[1]], [items[2]], [items[0], items[2]], items]
+    with Renderer(K, backend="gl") as r:
+        together = r.silhouettes(groups)
+        for g, sil in zip(groups, together, strict=True):
+            alone = r.silhouettes([g])[0]
+            assert sil.mask.any() and np.array_equal(sil.mask, alone.mask)
+            assert (sil.box, sil.truncated) == (alone.box, alone.truncated)
+            assert np.array_equal(sil.mask, r.render(g).instance_id > 0)  # a render of the group alone
+    assert (together[0].mask & together[1].mask).any()  # the overlap is kept by both

@@ -243,13 +243,22 @@ class GLRenderer:
         GL.glDisable(GL.GL_CULL_FACE)
         GL.glDisable(GL.GL_BLEND)
         GL.glDisable(GL.GL_MULTISAMPLE)
-        GL.glClearBufferfv(GL.GL_COLOR, 0, np.zeros(4, np.float32))
-        GL.glClearBufferfv(GL.GL_COLOR, 1, np.array([np.nan, np.nan, np.nan, np.nan], np.float32))
-        GL.glClearBufferuiv(GL.GL_COLOR, 2, np.zeros(4, np.uint32))
-        GL.glClearBufferfv(GL.GL_DEPTH, 0, np.ones(1, np.float32))
-
-        self._draw(items, self._proj_cv, lights, ambient)
-        return self._read(W, H, self._screen_box(items))
+        # Only the items' screen box is read back: clear and draw inside it alone (scissor).
+        box = self._screen_box(items)
+        x0, y0, x1, y1 = box
+        if x1 <= x0 or y1 <= y0:
+            return self._read(W, H, box)
+        GL.glEnable(GL.GL_SCISSOR_TEST)
+        GL.glScissor(x0, H - y1, x1 - x0, y1 - y0)
+        try:
+            GL.glClearBufferfv(GL.GL_COLOR, 0, np.zeros(4, np.float32))
+            GL.glClearBufferfv(GL.GL_COLOR, 1, np.array([np.nan, np.nan, np.nan, np.nan], np.float32))
+            GL.glClearBufferuiv(GL.GL_COLOR, 2, np.zeros(4, np.uint32))
+            GL.glClearBufferfv(GL.GL_DEPTH, 0, np.ones(1, np.float32))
+            self._draw(items, self._proj_cv, lights, ambient)
+            return self._read(W, H, box)
+        finally:
+            GL.glDisable(GL.GL_SCISSOR_TEST)
 
     def _screen_box(self, items: list[RenderItem], intrinsics: Intrinsics | None = None
                     ) -> tuple[int, int, int, int]:
@@ -269,23 +278,34 @@ class GLRenderer:
         return int(x0), int(y0), int(max(x1, x0)), int(max(y1, y0))
 
     def silhouettes(self, groups: list[list[RenderItem]]) -> list[Silhouette]:
-        """Each group drawn alone into the id target, over its screen box only (scissor), no depth
-        test: the pixels any of its triangles covers. The image-sized pass uses the very projection
-        and viewport of :meth:`render`, so its pixels are those a render of the group alone covers.
-        Groups reaching past the image get a second pass on BOP's canvas (3 W x 3 H, principal point
-        moved by (W, H)) that counts the pixels outside the image."""
+        """Each group drawn alone into the id target, over its screen box only, no depth test: the
+        pixels any of its triangles covers. Up to 32 groups share one pass: group ``k`` writes
+        bit ``k`` and the target ORs the bits (a logic op), so overlapping groups keep their own
+        pixels; each group's mask is its bit inside its own box. The image-sized pass uses the
+        very projection and viewport of :meth:`render`, so its pixels are those a render of the
+        group alone covers. Groups reaching past the image get a second pass on BOP's canvas
+        (3 W x 3 H, principal point moved by (W, H)) that counts the pixels outside the image."""
         K = self.intrinsics
         W, H = K.width, K.height
         big = Intrinsics(K.fx, K.fy, K.cx + W, K.cy + H, 3 * W, 3 * H)
         self._platform.make_current()
+        boxes = [self._screen_box(items) for items in groups]
+        masks = [np.zeros((H, W), bool) for _ in groups]
+        fulls: list[list[int] | None] = [None] * len(groups)  # each mask's pixel box
+        drawn = [k for k, b in enumerate(boxes) if b[2] > b[0] and b[3] > b[1]]
+        for start in range(0, len(drawn), 32):
+            chunk = drawn[start:start + 32]
+            bits, (ux, uy) = self._coverage_bits(self._fbo, self._proj_cv, (W, H), [groups[k] for k in chunk],
+                                                 [boxes[k] for k in chunk])
+            for bit, k in enumerate(chunk):
+                x0, y0, x1, y1 = boxes[k]
+                own = (bits[y0 - uy:y1 - uy, x0 - ux:x1 - ux] >> np.uint32(bit)) & np.uint32(1) > 0
+                masks[k][y0:y1, x0:x1] = own
+                ys, xs = np.nonzero(own)
+                if len(xs):
+                    fulls[k] = [int(xs.min()) + x0, int(ys.min()) + y0, int(xs.max()) + 1 + x0, int(ys.max()) + 1 + y0]
         out = []
-        for items in groups:
-            mask = np.zeros((H, W), bool)
-            box = self._screen_box(items)
-            if box[2] > box[0] and box[3] > box[1]:
-                mask[box[1]:box[3], box[0]:box[2]] = self._coverage(self._fbo, self._proj_cv, (W, H), items, box)
-            ys, xs = np.nonzero(mask)
-            full = None if len(xs) == 0 else [int(xs.min()), int(ys.min()), int(xs.max()) + 1, int(ys.max()) + 1]
+        for items, mask, full in zip(groups, masks, fulls, strict=True):
             truncated = 0
             cb = self._screen_box(items, big)
             if items and (cb[0] < W or cb[1] < H or cb[2] > 2 * W or cb[3] > 2 * H) and cb[2] > cb[0] \
@@ -310,8 +330,17 @@ class GLRenderer:
     def _coverage(self, fbo: int, proj_cv: np.ndarray, size: tuple[int, int], items: list[RenderItem],
                   box: tuple[int, int, int, int]) -> np.ndarray:
         """(y1 - y0, x1 - x0) bool: the pixels of ``box`` that ``items`` cover (ids target only)."""
+        return self._coverage_bits(fbo, proj_cv, size, [items], [box])[0] > 0
+
+    def _coverage_bits(self, fbo: int, proj_cv: np.ndarray, size: tuple[int, int],
+                       groups: list[list[RenderItem]], boxes: list[tuple[int, int, int, int]]
+                       ) -> tuple[np.ndarray, tuple[int, int]]:
+        """``(bits, (x0, y0))``: uint32 over the union of ``boxes`` (its corner ``(x0, y0)``), bit
+        ``k`` set where group ``k`` (at most 32) covers the pixel, each group drawn with the scissor
+        at its own box (pixels outside every box are 0)."""
         W, H = size
-        x0, y0, x1, y1 = box
+        x0, y0 = min(b[0] for b in boxes), min(b[1] for b in boxes)
+        x1, y1 = max(b[2] for b in boxes), max(b[3] for b in boxes)
         w, h = x1 - x0, y1 - y0
         GL.glBindFramebuffer(GL.GL_FRAMEBUFFER, fbo)
         GL.glViewport(0, 0, W, H)
@@ -322,15 +351,20 @@ class GLRenderer:
         GL.glScissor(x0, H - y1, w, h)
         try:
             GL.glClearBufferuiv(GL.GL_COLOR, 2, np.zeros(4, np.uint32))
-            self._draw(items, proj_cv, (), (0.0, 0.0, 0.0))
-            ids = np.empty((h, w), np.uint32)
+            GL.glEnable(GL.GL_COLOR_LOGIC_OP)
+            GL.glLogicOp(GL.GL_OR)
+            for bit, (items, (bx0, by0, bx1, by1)) in enumerate(zip(groups, boxes, strict=True)):
+                GL.glScissor(bx0, H - by1, bx1 - bx0, by1 - by0)
+                self._draw(items, proj_cv, (), (0.0, 0.0, 0.0), ids=(1 << bit, 0))
+            crop = np.empty((h, w), np.uint32)
             GL.glPixelStorei(GL.GL_PACK_ALIGNMENT, 1)
             GL.glReadBuffer(GL.GL_COLOR_ATTACHMENT2)
             _raw_read_pixels(x0, H - y1, w, h, GL.GL_RED_INTEGER, GL.GL_UNSIGNED_INT,
-                             ids.ctypes.data_as(ctypes.c_void_p))
+                             crop.ctypes.data_as(ctypes.c_void_p))
         finally:
+            GL.glDisable(GL.GL_COLOR_LOGIC_OP)
             GL.glDisable(GL.GL_SCISSOR_TEST)
-        return ids[::-1] > 0
+        return crop[::-1], (x0, y0)
 
     def _canvas_fbo(self, size: tuple[int, int]) -> int:
         """A framebuffer with only an id target (attachment 2, R32UI) of ``size`` (silhouettes)."""
@@ -352,7 +386,8 @@ class GLRenderer:
         return fbo
 
     def _draw(self, items: list[RenderItem], proj_cv: np.ndarray, lights, ambient,
-              T_view_cam: np.ndarray | None = None) -> None:
+              T_view_cam: np.ndarray | None = None, ids: tuple[int, int] | None = None) -> None:
+        """Draw ``items``; ``ids``: written to the id target instead of each item's (silhouettes)."""
         u = self._uniforms
         GL.glUseProgram(self._prog)
         GL.glUniformMatrix4fv(u["u_proj_cv"], 1, GL.GL_TRUE, proj_cv)
@@ -381,7 +416,7 @@ class GLRenderer:
             T_nocs = np.asarray(item.T_nocs_obj if has_nocs else np.eye(4), dtype=np.float32)
             GL.glUniformMatrix4fv(u["u_T_nocs_obj"], 1, GL.GL_TRUE, T_nocs)
             GL.glUniform1i(u["u_has_nocs"], int(has_nocs))
-            GL.glUniform2ui(u["u_ids"], int(item.instance_id), int(item.part_id))
+            GL.glUniform2ui(u["u_ids"], *(ids or (int(item.instance_id), int(item.part_id))))
             GL.glUniform1i(u["u_albedo_mode"], gpu.mode)
             GL.glUniform4f(u["u_base_color"], *map(float, gpu.base_color))
             if gpu.texture is not None:
