@@ -21,6 +21,7 @@ import trimesh
 from make_assets import perturbed_guess, scan_mesh
 from shapes import GAP, JointSpec, ModelSpec
 
+from reart_data.io import atomic_folder
 from reart_data.transforms import apply, invert
 
 log = logging.getLogger("make_assets")
@@ -149,18 +150,17 @@ def init_project(scan_path: Path, project_dir: Path, spec: ModelSpec) -> tuple[o
 
     mesh, _info = load_scan(scan_path, template=get_template(spec.category))
     lo, hi = mesh.bounds
-    tmp, out = fp.new_project_dir(project_dir, overwrite=True)
-    (tmp / "scan").mkdir()
-    shutil.copyfile(scan_path, tmp / "scan" / scan_path.name)
-    data = {"faom": 1, "name": spec.model_id, "category": spec.category, "units": "m",
-            "source": {"scan": f"scan/{scan_path.name}"},
-            "frame": {"origin": ((lo + hi) / 2).tolist(), "x_axis": [1.0, 0.0, 0.0], "z_axis": [0.0, 0.0, 1.0]},
-            "parts": [{"name": n, "semantic": SEMANTICS[spec.category][0]} for n in list(spec.parts)[:1]],
-            "joints": []}
-    data = fp.validate(data, tmp / fp.ANNOTATION, tmp)
-    (tmp / fp.ANNOTATION).write_text(fp.dump_yaml(data))
-    fp.commit_dir(tmp, out)
-    return fp.Project.load(out), "stand-in for faom init (faom has no init function yet)"
+    with atomic_folder(project_dir) as tmp:
+        (tmp / "scan").mkdir()
+        shutil.copyfile(scan_path, tmp / "scan" / scan_path.name)
+        data = {"faom": 1, "name": spec.model_id, "category": spec.category, "units": "m",
+                "source": {"scan": f"scan/{scan_path.name}"},
+                "frame": {"origin": ((lo + hi) / 2).tolist(), "x_axis": [1.0, 0.0, 0.0], "z_axis": [0.0, 0.0, 1.0]},
+                "parts": [{"name": n, "semantic": SEMANTICS[spec.category][0]} for n in list(spec.parts)[:1]],
+                "joints": []}
+        data = fp.validate(data, tmp / fp.ANNOTATION, tmp)
+        (tmp / fp.ANNOTATION).write_text(fp.dump_yaml(data))
+    return fp.Project.load(project_dir), "stand-in for faom init (faom has no init function yet)"
 
 
 def sweep_check(model, joint_names: list[str]) -> dict:

@@ -45,8 +45,9 @@ sys.path.insert(0, str(HERE.parent))
 
 import scenes  # noqa: E402  (siblings of this script)
 import shapes  # noqa: E402
-from shapes import JointSpec, ModelSpec  # noqa: E402
+from shapes import ModelSpec  # noqa: E402
 
+from faom.project import JointSpec  # noqa: E402
 from reart_data.io import atomic_folder  # noqa: E402
 from reart_data.transforms import axis_angle, make_T  # noqa: E402
 

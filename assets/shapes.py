@@ -25,32 +25,16 @@ import trimesh
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
+# A joint in the MODEL frame at rest: ``origin`` a point on the axis (metres), ``axis`` a unit
+# direction; positive states open (radians for revolute, metres for prismatic). FAOM's annotation
+# joint, the form the build hands to FAOM.
+from faom.project import JointSpec
+
 GAP = 0.001          # metres between parts that face each other
 SMOOTH_DEG = 50.0    # faces meeting at less than this are shaded smooth (bevels), more: a crisp edge
 SEG = 8              # segments of a bevel sphere (a 45 degree step)
 
 Color = tuple[int, int, int]
-
-
-@dataclass
-class JointSpec:
-    """A joint in the MODEL frame at rest: ``origin`` a point on the axis (metres), ``axis`` a unit
-    direction; positive states open (radians for revolute, metres for prismatic)."""
-
-    name: str
-    type: str
-    parent: str
-    child: str
-    origin: np.ndarray
-    axis: np.ndarray
-    lower: float
-    upper: float
-
-    def to_dict(self) -> dict:
-        return {"name": self.name, "type": self.type, "parent": self.parent, "child": self.child,
-                "origin": [round(float(v), 9) for v in self.origin],
-                "axis": [round(float(v), 9) for v in self.axis],
-                "lower": round(float(self.lower), 9), "upper": round(float(self.upper), 9)}
 
 
 @dataclass

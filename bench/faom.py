@@ -37,7 +37,7 @@ def run(argv: list[str]) -> None:
 
 def model_100k(scan: Path, out: Path, faces: int = 100_000) -> Path:
     """The scan subdivided to exactly ``faces`` faces, written as a textured OBJ."""
-    from faom.urdf_io import write_obj
+    from reart_data.urdf_write import write_obj
 
     m = trimesh.load(scan, process=False)
     v, f, uv = np.asarray(m.vertices), np.asarray(m.faces), np.asarray(m.visual.uv)
@@ -47,7 +47,7 @@ def model_100k(scan: Path, out: Path, faces: int = 100_000) -> Path:
     big = trimesh.Trimesh(v, f, process=False)
     big.visual = trimesh.visual.TextureVisuals(uv=attr["uv"], material=m.visual.material)
     assert len(big.faces) == faces, len(big.faces)
-    return write_obj(big, out, "stapler_100k")
+    return write_obj(big, out / "stapler_100k.obj", appearance=True)
 
 
 def main() -> int:

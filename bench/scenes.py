@@ -7,7 +7,7 @@ fit a desk, at desk-object sizes. Scene k uses desk k mod n and seed ``--seed + 
 ``--scenes`` scenes are made (a desk that takes nothing is recorded and skipped).
 
 Printed: time per scene (placement + physics, ms), physics steps and tries per scene; from the
-check on the visual meshes (``samert.placement.check_scene``: python-fcl, winding numbers, exact
+check on the visual meshes (``samert.plausibility.check_scene``: python-fcl, winding numbers, exact
 plane and box distances): the lowest point's height above the desk (or an obstacle beneath it),
 the deepest interpenetration (instance pairs, desk, obstacles) and joint states outside their
 limits; and whether seeds repeat bit for bit. Run: ``.venv/bin/python bench/scenes.py --scenes 200``.
@@ -28,11 +28,12 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+from reart_data.collision import DecompositionParams  # noqa: E402
 from reart_data.rgbd import list_frames, load_frame  # noqa: E402
-from samert.collision import DecompositionParams  # noqa: E402
 from samert.desk import find_desk  # noqa: E402
 from samert.library import load_library  # noqa: E402
-from samert.placement import PlacementError, PlacementParams, ScenePlacer, check_scene  # noqa: E402
+from samert.placement import PlacementError, PlacementParams, ScenePlacer  # noqa: E402
+from samert.plausibility import check_scene  # noqa: E402
 
 # PartNet-Mobility categories that fit a desk, with sizes (rest-state box diagonal, metres)
 DESK_SIZES = {

@@ -11,9 +11,14 @@
     faom import-urdf URDF --out MODEL            an existing URDF as a project
     faom export MODEL --out PKG                  the URDF package
     faom templates [CATEGORY]                    the category templates
+    faom ui MODEL [--port P] [--host H]          the same steps on a page in the browser
 
 Exit status: 0 success, 1 ``check`` found failures, 2 bad input (one line on stderr).
 """
+
+# Over ~500 lines for a reason: a dozen subcommands, each a short ``cmd_<name>`` (the work is in the
+# library: faom.project, faom.segment, faom.joints, faom.refine, faom.urdf_io) and an ``_add_<name>``
+# that adds its parser with the help text, which is about a third of the file.
 
 from __future__ import annotations
 
@@ -22,6 +27,7 @@ import json
 import logging
 import shutil
 import sys
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -57,56 +63,18 @@ def _load(model_dir: str):
 
 
 def cmd_init(args) -> int:
-    from .frame import propose_frame
-    from .meshio import load_scan
-    from .project import ANNOTATION, commit_dir, dump_yaml, new_project_dir, validate
-    from .templates import PROJECT_TEMPLATES, get_template, template_to_dict
-    from .urdf_io import write_obj
+    from .project import create_scan_project
+    from .templates import get_template
 
     template = get_template(args.category)
-    mesh, info = load_scan(args.scan, args.units, template, allow_nonmanifold=args.allow_nonmanifold)
-    if args.frame == "scan":  # keep the scan's axes (already z up, x front), centre on its box
-        from reart_data.transforms import make_T
-
-        T = make_T(None, mesh.bounds.mean(axis=0))
-    else:
-        T = propose_frame(mesh, template)
-    tmp, out = new_project_dir(Path(args.out), overwrite=args.force)
-    try:
-        write_obj(mesh, tmp / "scan", "scan")
-        if template.file:  # a user template: the project keeps its own copy
-            import yaml
-
-            (tmp / PROJECT_TEMPLATES).write_text(f"# copied by faom init from {template.file}\n"
-                                                 + yaml.safe_dump(template_to_dict(template), sort_keys=False))
-        parts = [{"name": template.root_link, "semantic": template.root.semantic}]
-        k = 1 if template.root_link == "base_link" else 2
-        for slot in template.slots[1:]:
-            need = slot.counts[0] if slot.counts else 0
-            for _ in range(need):
-                parts.append({"name": f"link{k}", "semantic": slot.semantic})
-                k += 1
-        data = {
-            "faom": 1, "name": args.name or Path(args.scan).parent.name, "category": template.category,
-            "units": "normalised" if info.units == "normalised" else "m",
-            "source": {"scan": "scan/scan.obj"},
-            "frame": {"origin": T[:3, 3].tolist(), "x_axis": T[:3, 0].tolist(), "z_axis": T[:3, 2].tolist()},
-            "parts": parts,
-            "segmentation": {"default": parts[0]["name"], "steps": []},
-            "joints": [],
-            "notes": f"scan {Path(args.scan).resolve()} ({info.faces} faces, {info.units}"
-                     + (f", scaled by {info.scale:g}" if info.scale != 1 else "") + ")",
-        }
-        data = validate(data, tmp / ANNOTATION, tmp)
-        (tmp / ANNOTATION).write_text(dump_yaml(data))
-        commit_dir(tmp, out)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
-    ext = np.ptp(mesh.vertices @ T[:3, :3], axis=0)
-    print(f"{out}: {template.category} project from {args.scan} ({info.faces} faces, "
+    p, info = create_scan_project(args.scan, args.out, template, units=args.units, name=args.name,
+                                  keep_scan_axes=args.frame == "scan", allow_nonmanifold=args.allow_nonmanifold,
+                                  overwrite=args.force)
+    ext = np.ptp(p.scan_mesh().vertices, axis=0)
+    parts = ", ".join(f"{d['name']}={d['semantic']}" for d in p.data["parts"])
+    print(f"{p.dir}: {template.category} project from {args.scan} ({info.faces} faces, "
           f"{'textured' if info.textured else 'untextured'}); canonical box {ext[0]:.4g} x {ext[1]:.4g} x "
-          f"{ext[2]:.4g} (x front, y left, z up); parts: {', '.join(p['name'] + '=' + p['semantic'] for p in parts)}")
+          f"{ext[2]:.4g} (x front, y left, z up); parts: {parts}")
     if template.generic:
         print(f"no template for category {template.category!r}: the generic template (a root part and any parts, "
               "any joint types); add parts with `faom segment --part P --semantic NAME`, or give a template file "
@@ -116,54 +84,13 @@ def cmd_init(args) -> int:
 
 
 def cmd_frame(args) -> int:
-    from .frame import change_of_frame, edit_frame, propose_frame
-    from .meshio import load_scan  # noqa: F401  (keeps the import graph obvious)
-
     p = _load(args.model)
-    if not p.is_scan:
-        raise InputError("only scan projects have a proposed frame; import-urdf projects keep the URDF's", p.path)
-    raw = p.scan_mesh()
-    from reart_data.transforms import apply
-
-    pts_scan = apply(p.T_scan_canon, raw.vertices)
-    old = p.T_scan_canon
-    if args.propose:
-        from reart_data.urdf import load_mesh_file
-
-        ms = load_mesh_file(p.dir / p.data["source"]["scan"], p.dir / "scan")
-        new = propose_frame(ms[0], p.template)
-    else:
-        new = edit_frame(old, pts_scan, flip_x=args.flip_x, rotate_z_deg=args.rotate_z, up=args.up)
-    T_new_old = change_of_frame(old, new)
-    _transform_annotation(p.data, T_new_old)
-    p.data["frame"] = {"origin": new[:3, 3].tolist(), "x_axis": new[:3, 0].tolist(), "z_axis": new[:3, 2].tolist()}
+    new = p.edit_frame(propose=args.propose, flip_x=args.flip_x, rotate_z_deg=args.rotate_z, up=args.up)
     p.save()
     print(f"{p.path}: frame updated (x {np.round(new[:3, 0], 4).tolist()}, z {np.round(new[:3, 2], 4).tolist()}); "
           f"{len(p.data['segmentation']['steps'])} segmentation step(s) and {len(p.data['joints'])} joint(s) "
           "moved with it")
     return 0
-
-
-def _transform_annotation(data: dict, T: np.ndarray) -> None:
-    """Map every canonical-frame quantity of the annotation through ``T`` (new <- old)."""
-    from reart_data.transforms import apply, apply_rotation, invert, make_T, matrix_to_rpy, rpy_to_matrix
-
-    R = T[:3, :3]
-    for st in data.get("segmentation", {}).get("steps", []):
-        if st["op"] == "plane":
-            st["origin"] = apply(T, st["origin"]).tolist()
-            st["normal"] = apply_rotation(T, st["normal"]).tolist()
-        elif st["op"] == "box":
-            st["center"] = apply(T, st["center"]).tolist()
-            st["rpy"] = matrix_to_rpy(R @ rpy_to_matrix(st.get("rpy", [0, 0, 0]))).tolist()
-        elif st["op"] == "components":
-            st["seeds"] = apply(T, np.reshape(st["seeds"], (-1, 3))).tolist()
-        elif st["op"] == "polygon" and "camera" in st:
-            st["camera"]["T_cam_canon"] = (np.asarray(st["camera"]["T_cam_canon"]) @ invert(T)).tolist()
-    for j in data["joints"]:
-        j["origin"] = apply(T, j["origin"]).tolist()
-        j["axis"] = apply_rotation(T, j["axis"]).tolist()
-    _ = make_T
 
 
 def cmd_views(args) -> int:
@@ -264,7 +191,7 @@ def cmd_segment(args) -> int:
             st = {"op": "labels", "file": f"labels/{src.name}"}
         seg["steps"].append(st)
     # validate and run before writing anything
-    from .project import validate
+    from .schema import validate
 
     p.data = validate(p.data, p.path, p.dir)
     result = p.segmentation()
@@ -286,7 +213,7 @@ def cmd_segment(args) -> int:
 
 
 def cmd_joint(args) -> int:
-    from .project import JointSpec
+    from .schema import JointSpec
 
     p = _load(args.model)
     if args.remove:
@@ -417,6 +344,21 @@ def cmd_templates(args) -> int:
     return 0
 
 
+def cmd_ui(args) -> int:
+    from .ui import serve
+
+    def ready(app) -> None:
+        print(f"faom ui: {args.model} on http://{args.host}:{app.server.get_port()} (Ctrl-C to stop; from another "
+              f"machine: ssh -L {app.server.get_port()}:localhost:{app.server.get_port()} THIS_HOST); exports go to "
+              f"{app.s.export_dir}", flush=True)
+
+    try:
+        serve(args.model, host=args.host, port=args.port, export_dir=args.export, ready=ready)
+    except KeyboardInterrupt:
+        pass
+    return 0
+
+
 # ----------------------------------------------------------------------------------------- parser
 
 
@@ -457,14 +399,11 @@ def _quiet_pybullet() -> None:
         os.close(saved)
 
 
-def build_parser() -> argparse.ArgumentParser:
-    ap = _OneLineParser(prog="faom", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("-v", "--verbose", action="store_true", help="log progress (INFO)")
-    ap.add_argument("--templates", action="append", metavar="FILE|DIR", dest="templates_global", default=[],
-                    help="also read category templates from this YAML file or folder (repeatable; also "
-                         "REART_FAOM_TEMPLATES); see `faom templates`")
-    sub = ap.add_subparsers(dest="cmd", required=True, metavar="COMMAND")
+#: Help of every subcommand's MODEL argument.
+MODEL_HELP = "the project folder (made by `faom init` or `faom import-urdf`)"
 
+
+def _add_init(sub: argparse._SubParsersAction) -> None:
     s = sub.add_parser("init", help="start a project from a scan",
                        description="Read and check a raw scan, propose its canonical frame (z up from the face it "
                                    "rests on, x front from its footprint: see `faom templates`), write MODEL_DIR "
@@ -487,10 +426,12 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--force", action="store_true", help="replace an existing project folder")
     s.set_defaults(func=cmd_init)
 
+
+def _add_frame(sub: argparse._SubParsersAction) -> None:
     s = sub.add_parser("frame", help="edit the canonical frame",
                        description="Flip, rotate or re-propose the canonical frame; segmentation steps and joints "
                                    "move with it.")
-    s.add_argument("model")
+    s.add_argument("model", help=MODEL_HELP)
     s.add_argument("--flip-x", action="store_true", help="turn the frame 180 deg about z (front <-> back)")
     s.add_argument("--rotate-z", type=float, default=0.0, metavar="DEG", help="turn the frame about z")
     s.add_argument("--up", choices=["+x", "-x", "+y", "-y", "+z", "-z"],
@@ -498,22 +439,26 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--propose", action="store_true", help="propose the frame from the scan again")
     s.set_defaults(func=cmd_frame)
 
+
+def _add_views(sub: argparse._SubParsersAction) -> None:
     s = sub.add_parser("views", help="render named views (to draw polygons in)",
                        description="Render the scan (or its parts) from named directions into MODEL/views/*.png "
                                    "with the cameras in views.json; polygon segmentation steps use these pixel "
                                    "coordinates.")
-    s.add_argument("model")
+    s.add_argument("model", help=MODEL_HELP)
     s.add_argument("--view", action="append", help="a view name (default: all)")
     s.add_argument("--size", type=int, default=640, help="image size in pixels (square)")
     s.add_argument("--plain", action="store_true", help="do not tint the parts")
     s.set_defaults(func=cmd_views)
 
+
+def _add_segment(sub: argparse._SubParsersAction) -> None:
     s = sub.add_parser("segment", help="add a segmentation step and run the segmentation",
                        description="Give faces to a part with an exact cut (triangles split on the cut, UVs kept): "
                                    "a plane (faces on its + side), a box, a polygon drawn in a named view, the "
                                    "connected components at seed points, or a per-face label file. Steps apply in "
                                    "order, later ones override. Prints faces and areas per part.")
-    s.add_argument("model")
+    s.add_argument("model", help=MODEL_HELP)
     s.add_argument("--part", help="the part the selected faces go to")
     s.add_argument("--semantic", help="semantic name when --part is a new part (from the template)")
     s.add_argument("--plane", type=_floats(6, "--plane"), metavar="'OX OY OZ NX NY NZ'",
@@ -530,42 +475,51 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--clear", action="store_true", help="remove every step")
     s.set_defaults(func=cmd_segment)
 
+
+def _add_joint(sub: argparse._SubParsersAction) -> None:
     s = sub.add_parser("joint", help="add or replace a joint",
                        description="A joint between two parts: revolute, prismatic, continuous or fixed; origin (a "
                                    "point on the axis) and axis in the canonical frame; limits in rad / m. --propose "
                                    "takes the hinge line from the contact boundary of the two parts or the slide "
                                    "axis from the child's contact faces.")
-    s.add_argument("model")
+    s.add_argument("model", help=MODEL_HELP)
     s.add_argument("--name", help="joint name (default joint_<child>)")
-    s.add_argument("--type", choices=["revolute", "prismatic", "continuous", "fixed"])
-    s.add_argument("--parent")
-    s.add_argument("--child")
-    s.add_argument("--origin", type=_floats(3, "--origin"), metavar="'X Y Z'")
-    s.add_argument("--axis", type=_floats(3, "--axis"), metavar="'X Y Z'")
+    s.add_argument("--type", choices=["revolute", "prismatic", "continuous", "fixed"], help="joint type")
+    s.add_argument("--parent", help="parent part (name)")
+    s.add_argument("--child", help="child part (name): the part that moves")
+    s.add_argument("--origin", type=_floats(3, "--origin"), metavar="'X Y Z'",
+                   help="a point on the joint axis (canonical frame)")
+    s.add_argument("--axis", type=_floats(3, "--axis"), metavar="'X Y Z'",
+                   help="joint axis direction (canonical frame, unit length)")
     s.add_argument("--normalize", action="store_true", help="scale --axis to unit length")
-    s.add_argument("--limits", type=_floats(2, "--limits"), metavar="'LOWER UPPER'")
+    s.add_argument("--limits", type=_floats(2, "--limits"), metavar="'LOWER UPPER'",
+                   help="joint limits (radians / length units); needed for revolute and prismatic")
     s.add_argument("--propose", action="store_true", help="origin and axis from the geometry")
     s.add_argument("--remove", metavar="NAME", help="remove a joint")
     s.set_defaults(func=cmd_joint)
 
+
+def _add_animate(sub: argparse._SubParsersAction) -> None:
     s = sub.add_parser("animate", help="render each joint's sweep (GIF/MP4 + contact sheet)",
                        description="Headless renders of each movable joint sweeping rest -> upper -> lower -> rest "
                                    "into MODEL/renders/<joint>.gif and <joint>_sheet.png.")
-    s.add_argument("model")
+    s.add_argument("model", help=MODEL_HELP)
     s.add_argument("--joint", action="append", help="only this joint (repeatable)")
-    s.add_argument("--frames", type=int, default=24)
+    s.add_argument("--frames", type=int, default=24, help="frames per sweep")
     s.add_argument("--size", type=int, default=320, help="frame size in pixels")
-    s.add_argument("--format", default="gif", choices=["gif", "mp4"])
+    s.add_argument("--format", default="gif", choices=["gif", "mp4"], help="video format")
     s.add_argument("--out", help="output folder (default MODEL/renders)")
     s.set_defaults(func=cmd_animate)
 
+
+def _add_check(sub: argparse._SubParsersAction) -> None:
     s = sub.add_parser("check", help="measure each joint's sweep; exit 1 on failures",
                        description="Along each joint's sweep: penetration depth (ray-cast crossings) and volume "
                                    "(voxels), the child's gap to its parent, the state where parts start to "
                                    "collide; plus anything that would make the URDF invalid. Tolerances are "
                                    "fractions of the object's diagonal.")
-    s.add_argument("model")
-    s.add_argument("--joint", action="append")
+    s.add_argument("model", help=MODEL_HELP)
+    s.add_argument("--joint", action="append", help="only this joint (repeatable; default: every joint)")
     s.add_argument("--pen-tol", type=_positive("--pen-tol"),
                    help="penetration tolerance (fraction of the diagonal, > 0, default 0.005)")
     s.add_argument("--gap-tol", type=_positive("--gap-tol"),
@@ -574,12 +528,14 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--json", help="also write the report as JSON")
     s.set_defaults(func=cmd_check)
 
+
+def _add_refine(sub: argparse._SubParsersAction) -> None:
     s = sub.add_parser("refine", help="fit joint axes to the geometry and tighten limits",
                        description="Move each (or the named) joint's origin and axis to keep the child attached "
                                    "along its sweep without penetration (see faom.refine), pull limits back before "
                                    "collisions; prints before/after figures and writes the annotation.")
-    s.add_argument("model")
-    s.add_argument("--joint", action="append")
+    s.add_argument("model", help=MODEL_HELP)
+    s.add_argument("--joint", action="append", help="only this joint (repeatable; default: every joint)")
     s.add_argument("--no-tighten", action="store_true", help="keep the limits")
     s.add_argument("--sink-weight", type=float, default=1.0,
                    help="weight of contact sinking into the parent vs lifting off (default 1: symmetric; 3 suits "
@@ -587,37 +543,74 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--dry-run", action="store_true", help="print, do not write")
     s.set_defaults(func=cmd_refine)
 
+
+def _add_import_urdf(sub: argparse._SubParsersAction) -> None:
     s = sub.add_parser("import-urdf", help="make a project from an existing URDF",
                        description="Read a URDF (refused if invalid: a link declared twice, two joints to one "
                                    "child, a cycle, ...) with its meshes; PartNet-Mobility folders give the category "
                                    "(meta.json) and part semantics (semantics.txt).")
-    s.add_argument("urdf")
-    s.add_argument("--out", required=True)
+    s.add_argument("urdf", help="the URDF file")
+    s.add_argument("--out", required=True, help="project folder to create")
     s.add_argument("--category", help="template category (default: from meta.json)")
-    s.add_argument("--force", action="store_true")
+    s.add_argument("--force", action="store_true", help="replace an existing folder")
     s.set_defaults(func=cmd_import)
 
+
+def _add_export(sub: argparse._SubParsersAction) -> None:
     s = sub.add_parser("export", help="write the URDF package",
                        description="Per-part visual meshes with textures, collision meshes by convex decomposition "
                                    "(CoACD), inertials from geometry, meta.json (urdf_metas.json fields). Refuses "
                                    "invalid models and models that break their category template; the package is "
                                    "reloaded with reart_data, yourdfpy and pybullet and must match.")
-    s.add_argument("model")
-    s.add_argument("--out", required=True)
+    s.add_argument("model", help=MODEL_HELP)
+    s.add_argument("--out", required=True, help="package folder to write")
     s.add_argument("--density", type=float, default=500.0, help="kg/m^3 for the inertials")
     s.add_argument("--no-template-check", action="store_true", help="export even if the template is not met")
     s.add_argument("--collision-quality", default="fast", choices=["fast", "high"],
                    help="CoACD settings (high: with manifold preprocessing, ~10x slower)")
-    s.add_argument("--force", action="store_true")
+    s.add_argument("--force", action="store_true", help="replace an existing folder")
     s.set_defaults(func=cmd_export)
 
+
+def _add_templates(sub: argparse._SubParsersAction) -> None:
     s = sub.add_parser("templates", help="print the category templates",
                        description="Built-in, generic and user templates (YAML files from --templates and "
                                    "REART_FAOM_TEMPLATES; schema in docs/faom.md).")
-    s.add_argument("category", nargs="?")
+    s.add_argument("category", nargs="?", help="only this category (default: every template)")
     s.add_argument("--templates", action="append", metavar="FILE|DIR", default=[],
                    help="also read category templates from this YAML file or folder")
     s.set_defaults(func=cmd_templates)
+
+
+def _add_ui(sub: argparse._SubParsersAction) -> None:
+    s = sub.add_parser("ui", help="annotate in the browser (segment, joints, animate, check, refine, export)",
+                       description="Serve the project as a local web page (viser): the scan in 3D, segmentation "
+                                   "tools, joints with Propose and an axis gizmo, a slider per joint and Play, the "
+                                   "check table, refine and export. Every action is an edit of faom.yaml the CLI "
+                                   "could make; one `faom ui` per project (a lock).")
+    s.add_argument("model", help=MODEL_HELP)
+    s.add_argument("--port", type=int, default=8080, help="port (default 8080)")
+    s.add_argument("--host", default="127.0.0.1",
+                   help="address to listen on (default 127.0.0.1: this machine only; use SSH port forwarding)")
+    s.add_argument("--export", metavar="PKG", help="package folder Export writes (default MODEL/export)")
+    s.set_defaults(func=cmd_ui)
+
+
+#: The subcommands, in help order: each adds its parser (help, options, ``func``) to the subparsers.
+COMMANDS: tuple[Callable[[argparse._SubParsersAction], None], ...] = (
+    _add_init, _add_frame, _add_views, _add_segment, _add_joint, _add_animate, _add_check, _add_refine,
+    _add_import_urdf, _add_export, _add_templates, _add_ui)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    ap = _OneLineParser(prog="faom", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("-v", "--verbose", action="store_true", help="log progress (INFO)")
+    ap.add_argument("--templates", action="append", metavar="FILE|DIR", dest="templates_global", default=[],
+                    help="also read category templates from this YAML file or folder (repeatable; also "
+                         "REART_FAOM_TEMPLATES); see `faom templates`")
+    sub = ap.add_subparsers(dest="cmd", required=True, metavar="COMMAND")
+    for add in COMMANDS:
+        add(sub)
     return ap
 
 

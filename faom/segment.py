@@ -280,7 +280,7 @@ def apply_step(cm: CutMesh, step: dict, part_index: dict[str, int], project_dir:
         T_canon_cam = invert(cam.T_cam_canon)
         C = T_canon_cam[:3, 3]
         k = cam.intrinsics
-        rays = np.stack([(poly[:, 0] - k.cx) / k.fx, (poly[:, 1] - k.cy) / k.fy, np.ones(len(poly))], axis=1)
+        rays = k.backproject_pixels(poly, np.ones(len(poly)))  # through the corners, z = 1
         rays_canon = rays @ T_canon_cam[:3, :3].T
         for i in range(len(poly)):
             r1, r2 = rays_canon[i], rays_canon[(i + 1) % len(poly)]
@@ -298,7 +298,7 @@ def apply_step(cm: CutMesh, step: dict, part_index: dict[str, int], project_dir:
         cent_cam = apply(cam.T_cam_canon, cm.centroids)
         z = cent_cam[:, 2]
         with np.errstate(divide="ignore", invalid="ignore"):
-            uvc = np.stack([k.fx * cent_cam[:, 0] / z + k.cx, k.fy * cent_cam[:, 1] / z + k.cy], axis=1)
+            uvc = k.project(cent_cam)
         sel = (z > 0) & _point_in_polygon(uvc, poly)
         return cm, sel
     if op == "components":
@@ -334,7 +334,7 @@ def _project(cm: CutMesh, cam: ViewCamera) -> tuple[np.ndarray, np.ndarray]:
     z = p[:, 2]
     k = cam.intrinsics
     with np.errstate(divide="ignore", invalid="ignore"):
-        uv = np.stack([k.fx * p[:, 0] / z + k.cx, k.fy * p[:, 1] / z + k.cy], axis=1)
+        uv = k.project(p)
     uv[~np.isfinite(uv)] = 0.0
     return uv, z > 0
 

@@ -43,6 +43,7 @@ from pathlib import Path
 
 import numpy as np
 
+from reart_data.categories import plausible_size
 from reart_data.errors import InputError
 from reart_data.io import load_yaml
 from reart_data.model import JOINT_TYPES
@@ -103,7 +104,7 @@ class Template:
     description: str
     front: str
     slots: tuple[PartSlot, ...]
-    size_range_m: tuple[float, float] = (0.02, 1.0)
+    size_range_m: tuple[float, float] = plausible_size("default")  # diagonal, m (reart_data.categories)
     source: str = "ReArt-48"
     aliases: tuple[str, ...] = field(default=())
     generic: bool = False  # the generic template (any parts, any joints): structure rules relaxed
@@ -174,7 +175,8 @@ TEMPLATES: dict[str, Template] = {}
 
 
 def _add(t: Template) -> None:
-    TEMPLATES[t.category] = t
+    """Register a built-in template, its size range from ``reart_data.categories``."""
+    TEMPLATES[t.category] = replace(t, size_range_m=plausible_size(t.category))
 
 
 # --- ReArt-48 categories (urdf_metas.json) ------------------------------------------------------
@@ -184,30 +186,26 @@ _add(Template(
     slots=(PartSlot("base", synonyms=("body", "box_body", "base_body")),
            PartSlot("lid", _REV, "base", (1,), rest="lid closed on the body",
                     positive="opens the lid (its free edge rises)", axis_hint=(0, 1, 0),
-                    closed_at_rest=True, synonyms=("rotation_lid", "top", "cover"))),
-    size_range_m=(0.03, 1.0)))
+                    closed_at_rest=True, synonyms=("rotation_lid", "top", "cover")))))
 _add(Template(
     "stapler", "a stapler whose arm turns on one hinge (ReArt-48 stapler1-7: base_link + link1, revolute)",
     front="from the hinge toward the stapling end (the hinge is at the back, -x)",
     slots=(PartSlot("base", synonyms=("stapler_base", "body", "bottom")),
            PartSlot("arm", _REV, "base", (1,), rest="arm closed down on the base",
                     positive="lifts the arm", axis_hint=(0, 1, 0), closed_at_rest=True,
-                    synonyms=("top", "lid", "handle"))),
-    size_range_m=(0.03, 0.5)))
+                    synonyms=("top", "lid", "handle")))))
 _add(Template(
     "cutter", "a utility knife whose blade slides out (ReArt-48 cutter1-9: base_link + link1, prismatic)",
     front="the direction the blade extends",
     slots=(PartSlot("base", synonyms=("handle", "body")),
            PartSlot("blade", _PRI, "base", (1,), rest="blade retracted", positive="extends the blade",
-                    axis_hint=(1, 0, 0), closed_at_rest=True, synonyms=("slider",))),
-    size_range_m=(0.03, 0.5)))
+                    axis_hint=(1, 0, 0), closed_at_rest=True, synonyms=("slider",)))))
 _add(Template(
     "drawer", "a drawer cabinet with one or three drawers (ReArt-48 drawer1-15: prismatic)",
     front="the side the drawers come out of",
     slots=(PartSlot("base", synonyms=("body", "cabinet", "furniture_body")),
            PartSlot("drawer", _PRI, "base", (1, 3), rest="drawer pushed in (closed)",
-                    positive="pulls the drawer out", axis_hint=(1, 0, 0), closed_at_rest=True)),
-    size_range_m=(0.03, 1.5)))
+                    positive="pulls the drawer out", axis_hint=(1, 0, 0), closed_at_rest=True))))
 _add(Template(
     "scissors", "scissors: two blades on one revolute pin, the root is one blade, neither is a base "
                 "(ReArt-48 scissor1-9: link1 + link2)",
@@ -215,7 +213,7 @@ _add(Template(
     slots=(PartSlot("blade", synonyms=("blade_a", "blade1", "link1")),
            PartSlot("blade_b", _REV, "blade", (1,), rest="blades closed", positive="opens the blades",
                     axis_hint=(0, 0, 1), closed_at_rest=True, synonyms=("blade2", "link2"))),
-    size_range_m=(0.03, 0.5), aliases=("scissor",)))
+    aliases=("scissor",)))
 
 # --- PartNet-Mobility categories of the real test data ---------------------------------------------
 _PM = "PartNet-Mobility"
@@ -227,20 +225,20 @@ _add(Template(
                     synonyms=("rotation_door",)),
            PartSlot("drawer", _PRI, "body", (0, None), rest=_PM_REST, positive="pulls out"),
            PartSlot("handle", ("fixed",), "door", (0, None), rest="fixed")),
-    size_range_m=(0.1, 3.0), source=_PM))
+    source=_PM))
 _add(Template(
     "table", "a table with drawers and/or doors", front="the drawer fronts",
     slots=(PartSlot("body", synonyms=("furniture_body", "base", "table_body")),
            PartSlot("drawer", _PRI, "body", (0, None), rest=_PM_REST, positive="pulls out"),
            PartSlot("door", _REV, "body", (0, None), rest=_PM_REST, positive="opens",
                     synonyms=("rotation_door",))),
-    size_range_m=(0.1, 3.0), source=_PM))
+    source=_PM))
 _add(Template(
     "refrigerator", "a refrigerator with hinged doors", front="the doors",
     slots=(PartSlot("body", synonyms=("refrigerator_body", "base")),
            PartSlot("door", _REV, "body", (1, None), rest=_PM_REST, positive="opens"),
            PartSlot("handle", ("fixed",), "door", (0, None), rest="fixed")),
-    size_range_m=(0.2, 3.0), source=_PM))
+    source=_PM))
 _add(Template(
     "microwave", "a microwave: door, buttons, knobs, turntable", front="the door",
     slots=(PartSlot("body", synonyms=("microwave_body", "base")),
@@ -249,32 +247,32 @@ _add(Template(
            PartSlot("knob", _REV + ("continuous",), "body", (0, None), rest=_PM_REST, positive="turns"),
            PartSlot("tray", ("continuous", "revolute"), "body", (0, None), rest=_PM_REST, positive="turns",
                     synonyms=("rotation_tray", "turntable"))),
-    size_range_m=(0.1, 2.0), source=_PM))
+    source=_PM))
 _add(Template(
     "laptop", "a laptop: base and screen on one hinge", front="the keyboard's front edge",
     slots=(PartSlot("base", synonyms=("laptop_base", "body", "keyboard")),
            PartSlot("screen", _REV, "base", (1,), rest=_PM_REST, positive="opens or closes the screen",
                     synonyms=("lid", "display"))),
-    size_range_m=(0.1, 1.0), source=_PM))
+    source=_PM))
 _add(Template(
     "eyeglasses", "eyeglasses: a frame and two legs (temples) on hinges", front="the lenses",
     slots=(PartSlot("frame", synonyms=("glasses_body", "body", "base")),
            PartSlot("leg", _REV, "frame", (1, 2), rest=_PM_REST, positive="folds or unfolds the leg",
                     synonyms=("temple",))),
-    size_range_m=(0.05, 0.5), source=_PM))
+    source=_PM))
 _add(Template(
     "trashcan", "a trash can with a hinged lid (and wheels)", front="the side the lid opens to",
     slots=(PartSlot("body", synonyms=("trashcan_body", "base")),
            PartSlot("lid", _REV, "body", (1, None), rest=_PM_REST, positive="opens the lid"),
            PartSlot("wheel", ("continuous", "revolute", "fixed"), "body", (0, None), rest=_PM_REST,
                     positive="turns the wheel")),
-    size_range_m=(0.1, 2.0), source=_PM))
+    source=_PM))
 _add(Template(
     "partnet_box", "a PartNet-Mobility box whose top has up to four hinged flaps", front="any side",
     slots=(PartSlot("body", synonyms=("box_body", "base", "base_body")),
            PartSlot("lid", _REV, "body", (1, 2, 3, 4), rest=_PM_REST, positive="turns the flap",
                     synonyms=("rotation_lid", "flap"))),
-    size_range_m=(0.05, 2.0), source=_PM))
+    source=_PM))
 _add(Template(
     "partnet_stapler", "a PartNet-Mobility stapler: base, lid on the base, body on the lid",
     front="the stapling end",
@@ -282,7 +280,7 @@ _add(Template(
            PartSlot("lid", _REV, "base", (1,), rest=_PM_REST, positive="turns the lid"),
            PartSlot("body", _REV, "lid", (0, 1), rest=_PM_REST, positive="turns the body",
                     synonyms=("stapler_body",))),
-    size_range_m=(0.05, 0.5), source=_PM))
+    source=_PM))
 
 #: PartNet-Mobility ``meta.json`` ``model_cat`` -> template (where the name differs).
 PARTNET_CATEGORY = {"box": "partnet_box", "stapler": "partnet_stapler"}
@@ -296,7 +294,7 @@ GENERIC = Template(
     slots=(PartSlot("base", synonyms=("body", "frame", "root", "base_link")),
            PartSlot("part", JOINT_TYPES, "*", (0, None), rest="as annotated (the scan's pose)",
                     positive="as the axis says (right hand)", any_semantic=True)),
-    size_range_m=(0.005, 5.0), source="generic", generic=True)
+    size_range_m=plausible_size("default"), source="generic", generic=True)
 
 #: Environment variable: YAML template files or folders, ``os.pathsep``-separated.
 TEMPLATES_ENV = "REART_FAOM_TEMPLATES"
@@ -458,7 +456,7 @@ def template_from_dict(d: dict, where: str, field_: str = "template") -> Templat
         slots.append(PartSlot(sem, joint, parent.lower(), _counts(pd.get("counts"), where, f + ".counts"),
                               rest=str(pd.get("rest", "as annotated")), positive=str(pd.get("positive", "moves")),
                               axis_hint=hint, axis_tol_deg=float(tol), closed_at_rest=closed, synonyms=syn))
-    size = d.get("size_range_m", [0.005, 5.0])
+    size = d.get("size_range_m", list(plausible_size("default")))
     try:
         lo, hi = (float(x) for x in size)
     except (TypeError, ValueError):

@@ -12,8 +12,11 @@ Export (:func:`export_package`) writes, into a temporary folder renamed into pla
 
     PKG/model.urdf           links in template part order, named base_link / link1 / ...
     PKG/meshes/<link>/<link>.obj (+ .mtl + texture)   visual mesh in the link frame
-    PKG/collision/<link>_<k>.obj                        convex pieces (CoACD)
+    PKG/collision/<link>_<k>.obj                        convex pieces (reart_data.collision)
     PKG/meta.json            category, parts, joints, NOCS norms (urdf_metas.json fields)
+
+The URDF and OBJ files are written by ``reart_data.urdf_write``; the convex pieces are
+``reart_data.collision``'s refitted CoACD decomposition (cached), the pieces SAMERT simulates with.
 
 Link frames: the root's is the canonical frame; every other link's is parallel to it with its
 origin on its joint axis (the joint origin). Inertials: uniform density (default 500 kg/m^3)
@@ -27,20 +30,22 @@ from __future__ import annotations
 
 import json
 import logging
-import shutil
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 import trimesh
 
+from reart_data.collision import DecompositionParams, merged_mesh
+from reart_data.collision import convex_pieces as _convex_pieces
 from reart_data.errors import InputError
-from reart_data.io import atomic_write_text
-from reart_data.model import ArticulatedModel, check_structure
+from reart_data.io import atomic_folder, atomic_write_text
+from reart_data.model import ArticulatedModel, Joint, check_structure
 from reart_data.nocs import NocsNorm
-from reart_data.transforms import matrix_to_rpy, rotation_angle
+from reart_data.transforms import make_T, rotation_angle
+from reart_data.urdf_write import UrdfInertial, UrdfLink, urdf_text, write_obj
 
-from .project import ANNOTATION, JointSpec, Project, build_model, commit_dir, dump_yaml, new_project_dir, validate
+from .project import ANNOTATION, JointSpec, Project, build_model, dump_yaml, validate
 from .templates import (
     Template,
     export_link_names,
@@ -129,14 +134,14 @@ def import_urdf(urdf: str | Path, out: str | Path, category: str | None = None, 
             except InputError:
                 log.warning("%s: link %s semantic %r is not a %s part; guessing", urdf, n, cand, template.category)
         sem[n] = _guess_semantic(template, n, joints, n == _new_root(model, drop))
-    tmp, out = new_project_dir(Path(out), overwrite=force)
-    try:
+    out = _free(Path(out), force)
+    with atomic_folder(out) as tmp:
         (tmp / "parts").mkdir()
         src = {}
         for n in parts:
             meshes = [m.copy().apply_transform(poses[n]) for m in model.links[n].meshes]
             mesh = meshes[0] if len(meshes) == 1 else trimesh.util.concatenate(meshes)
-            rel = write_obj(mesh, tmp / "parts" / n, n)
+            rel = write_obj(mesh, tmp / "parts" / n / f"{n}.obj", appearance=True)
             src[n] = str(rel.relative_to(tmp))
         ordered = [n for n in parts]
         data = {
@@ -151,11 +156,14 @@ def import_urdf(urdf: str | Path, out: str | Path, category: str | None = None, 
         }
         data = validate(data, tmp / ANNOTATION, tmp)
         atomic_write_text(tmp / ANNOTATION, dump_yaml(data))
-        commit_dir(tmp, out)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
     return Project.load(out)
+
+
+def _free(out: Path, force: bool) -> Path:
+    """``out``, refused when it exists and ``force`` is off (the folder is written atomically)."""
+    if out.exists() and not force:
+        raise InputError("already exists (pass --force to replace it)", out)
+    return out
 
 
 def _new_root(model: ArticulatedModel, drop: set[str]) -> str:
@@ -172,22 +180,6 @@ def _guess_semantic(template: Template, name: str, joints: list[JointSpec], is_r
         if s.joint and jt in s.joint:
             return s.semantic
     return template.slots[-1].semantic
-
-
-def write_obj(mesh: trimesh.Trimesh, folder: Path, name: str) -> Path:
-    """Write ``mesh`` as ``folder/name.obj`` (+ ``name.mtl`` and its texture); return the OBJ path."""
-    folder.mkdir(parents=True, exist_ok=True)
-    result = trimesh.exchange.obj.export_obj(mesh, include_normals=False, include_color=True, include_texture=True,
-                                             return_texture=True, mtl_name=f"{name}.mtl")
-    if isinstance(result, tuple):
-        text, files = result
-    else:
-        text, files = result, {}
-    path = folder / f"{name}.obj"
-    path.write_text(text)
-    for fname, data in files.items():
-        (folder / fname).write_bytes(data)
-    return path
 
 
 # ------------------------------------------------------------------------------------------ export
@@ -279,42 +271,32 @@ def export_package(project: Project, out: str | Path, force: bool = False, densi
     origin_of = {n: np.zeros(3) for n in project.part_names}
     for j in project.joints:
         origin_of[j.child] = j.origin
-    tmp, out = new_project_dir(out, overwrite=force)
-    try:
+    out = _free(out, force)
+    with atomic_folder(out) as tmp:
         pieces_n, masses = {}, {}
-        link_xml = []
-        inertials = {}
+        links = []
         for n in tqdm(ordered, desc="export", unit="part", disable=None):
             ln = names[n]
             m = meshes[n].copy()
             m.apply_translation(-origin_of[n])
-            write_obj(m, tmp / "meshes" / ln, ln)
+            write_obj(m, tmp / "meshes" / ln / f"{ln}.obj", appearance=True)
             hulls = convex_pieces(m, coacd_threshold, max_hulls, collision_quality)
-            (tmp / "collision").mkdir(exist_ok=True)
             for k, h in enumerate(hulls):
-                (tmp / "collision" / f"{ln}_{k}.obj").write_text(
-                    trimesh.exchange.obj.export_obj(h, include_normals=False, include_color=False,
-                                                    include_texture=False))
+                write_obj(h, tmp / "collision" / f"{ln}_{k}.obj")
             pieces_n[ln] = len(hulls)
-            inertials[ln] = inertial(m, hulls, density)
-            masses[ln] = inertials[ln][0]
-            link_xml.append(_link_xml(ln, len(hulls), inertials[ln]))
-        joint_xml = []
-        for j in sorted(project.joints, key=lambda j: ordered.index(j.child)):
-            rel = j.origin - origin_of[j.parent]
-            joint_xml.append(_joint_xml(j, names, rel))
-        urdf = ('<?xml version="1.0"?>\n'
-                f'<!-- exported by faom from {project.name} ({t.category} template); lengths in '
-                f'{"metres" if project.units == "m" else "normalised units"} -->\n'
-                f'<robot name="{_xml_name(project.name)}">\n' + "".join(link_xml) + "".join(joint_xml) + "</robot>\n")
-        (tmp / "model.urdf").write_text(urdf)
+            mass, com, inertia = inertial(m, hulls, density)
+            masses[ln] = mass
+            links.append(UrdfLink(ln, UrdfInertial(mass, make_T(t=com), inertia), visuals=[f"meshes/{ln}/{ln}.obj"],
+                                  collisions=[f"collision/{ln}_{k}.obj" for k in range(len(hulls))]))
+        joints = [Joint(_xml_name(j.name), j.type, names[j.parent], names[j.child],
+                        make_T(t=j.origin - origin_of[j.parent]), j.axis, j.lower, j.upper)
+                  for j in sorted(project.joints, key=lambda j: ordered.index(j.child))]
+        comment = (f"exported by faom from {project.name} ({t.category} template); lengths in "
+                   f"{'metres' if project.units == 'm' else 'normalised units'}")
+        (tmp / "model.urdf").write_text(urdf_text(_xml_name(project.name), links, joints, comment))
         meta = metadata(project, meshes, ordered, names)
         (tmp / "meta.json").write_text(json.dumps(meta, indent=1))
         err = verify_package(tmp / "model.urdf", project, model, names) if verify else float("nan")
-        commit_dir(tmp, out)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
     return ExportReport(out, names, pieces_n, masses, err)
 
 
@@ -322,83 +304,13 @@ def _xml_name(s: str) -> str:
     return "".join(c if c.isalnum() or c in "_-." else "_" for c in s)
 
 
-def _fmt(v) -> str:
-    return " ".join(f"{float(x):.9g}" for x in np.ravel(v))
-
-
-def _link_xml(name: str, n_hulls: int, inert) -> str:
-    mass, com, I = inert
-    col = "".join(
-        f'    <collision name="{name}_{k}">\n      <geometry><mesh filename="collision/{name}_{k}.obj"/></geometry>\n'
-        "    </collision>\n" for k in range(n_hulls))
-    return (f'  <link name="{name}">\n'
-            f'    <inertial>\n      <origin xyz="{_fmt(com)}" rpy="0 0 0"/>\n      <mass value="{mass:.9g}"/>\n'
-            f'      <inertia ixx="{I[0, 0]:.9g}" ixy="{I[0, 1]:.9g}" ixz="{I[0, 2]:.9g}" iyy="{I[1, 1]:.9g}" '
-            f'iyz="{I[1, 2]:.9g}" izz="{I[2, 2]:.9g}"/>\n    </inertial>\n'
-            f'    <visual name="{name}">\n      <geometry><mesh filename="meshes/{name}/{name}.obj"/></geometry>\n'
-            f"    </visual>\n{col}  </link>\n")
-
-
-def _joint_xml(j: JointSpec, names: dict[str, str], rel: np.ndarray) -> str:
-    lim = ""
-    if j.type in ("revolute", "prismatic"):
-        lim = f'    <limit lower="{j.lower:.9g}" upper="{j.upper:.9g}" effort="100" velocity="10"/>\n'
-    axis = "" if j.type == "fixed" else f'    <axis xyz="{_fmt(j.axis)}"/>\n'
-    return (f'  <joint name="{_xml_name(j.name)}" type="{j.type}">\n'
-            f'    <origin xyz="{_fmt(rel)}" rpy="0 0 0"/>\n'
-            f'    <parent link="{names[j.parent]}"/>\n    <child link="{names[j.child]}"/>\n{axis}{lim}'
-            "  </joint>\n")
-
-
 def convex_pieces(mesh: trimesh.Trimesh, threshold: float = 0.1, max_hulls: int = 8,
-                  quality: str = "fast", timeout: float = 300.0) -> list[trimesh.Trimesh]:
-    """Convex decomposition with CoACD (``threshold``: concavity, lower = more pieces).
-
-    CoACD runs in a child process (it is native code that can crash on open or non-manifold
-    meshes). Closed (watertight) parts skip CoACD's manifold preprocessing in ``"fast"``
-    quality; open ones are remeshed first (coarser in ``"fast"``). Where CoACD fails, the
-    part's convex hull is the one piece (a logged warning).
-    """
-    import json as _json
-    import subprocess
-    import sys
-    import tempfile
-
-    plain = trimesh.Trimesh(mesh.vertices, mesh.faces, process=True)
-    fast = quality == "fast"
-    closed = plain.is_watertight
-    opts = {"threshold": threshold, "max_convex_hull": max_hulls, "seed": 0,
-            "preprocess_mode": "off" if (fast and closed) else "on",
-            "preprocess_resolution": 30 if fast else 50,
-            "resolution": 500 if fast else 2000, "mcts_iterations": 30 if fast else 150,
-            "mcts_nodes": 10 if fast else 20, "mcts_max_depth": 2 if fast else 3}
-    with tempfile.TemporaryDirectory(prefix="faom-coacd-") as tmp:
-        src, dst = Path(tmp) / "in.npz", Path(tmp) / "out.npz"
-        np.savez(src, vertices=np.asarray(plain.vertices, np.float64), faces=np.asarray(plain.faces, np.int64))
-        try:
-            run = subprocess.run([sys.executable, "-m", "faom._coacd", str(src), str(dst), _json.dumps(opts)],
-                                 capture_output=True, text=True, timeout=timeout)
-            ok = run.returncode == 0 and dst.is_file()
-            why = f"exit status {run.returncode}" + (f": {run.stderr.strip().splitlines()[-1]}"
-                                                     if run.stderr.strip() else "")
-        except subprocess.TimeoutExpired:
-            ok, why = False, f"no result in {timeout:.0f} s"
-        hulls = []
-        if ok:
-            z = np.load(dst)
-            k = 0
-            while f"v{k}" in z:
-                h = trimesh.Trimesh(z[f"v{k}"], z[f"f{k}"], process=True)
-                if len(h.faces) >= 4 and h.volume > 0:
-                    hulls.append(h)
-                k += 1
-        if hulls:
-            return hulls
-        log.warning("CoACD gave no pieces (%s); using the convex hull", why if not ok else "empty result")
-    try:
-        return [plain.convex_hull]
-    except Exception:  # flat or degenerate part: a thin box around it
-        return [trimesh.creation.box(bounds=np.stack([plain.bounds[0] - 1e-4, plain.bounds[1] + 1e-4]))]
+                  quality: str = "fast") -> list[trimesh.Trimesh]:
+    """A part's convex pieces for the package: :func:`reart_data.collision.convex_pieces` of its
+    geometry (vertices merged) with :meth:`DecompositionParams.export` settings (``threshold``:
+    concavity, lower = more pieces; ``quality`` fast or high), cached."""
+    params = DecompositionParams.export(quality, threshold, max_hulls)
+    return list(_convex_pieces(merged_mesh([mesh]), params, name="export").pieces)
 
 
 def inertial(mesh: trimesh.Trimesh, hulls: list[trimesh.Trimesh], density: float):
@@ -551,5 +463,5 @@ def _bullet_loader(urdf: Path):
     return f
 
 
-__all__ = ["ExportReport", "convex_pieces", "export_package", "import_urdf", "inertial", "matrix_to_rpy",
+__all__ = ["ExportReport", "convex_pieces", "export_package", "import_urdf", "inertial",
            "metadata", "template_faults", "verify_package", "build_model"]

@@ -1,6 +1,7 @@
 """``reart-data``: the trainers' command line — validate, show, export, eval (and the demo).
 
-Each subcommand is ``_<name>_args(parser)`` + ``cmd_<name>(args) -> int``, listed in :data:`COMMANDS`.
+Each subcommand is ``_add_<name>(sub)``, which adds its parser, and ``cmd_<name>(args) -> int``;
+:data:`COMMANDS` lists them in help order (a new subcommand: one more function and entry there).
 User errors (:class:`~reart_data.errors.ReartError`) print one line and exit 2; no tracebacks.
 """
 
@@ -16,11 +17,15 @@ from .errors import run_command
 
 log = logging.getLogger("reart_data")
 
-def _validate_args(p: argparse.ArgumentParser) -> None:
+
+def _add_validate(sub: argparse._SubParsersAction) -> None:
+    text = "re-derive every label from the pixels; exit non-zero on any disagreement"
+    p = sub.add_parser("validate", help=text, description=text)
     p.add_argument("dataset", type=Path, help="dataset folder (manifest.json + shards)")
     p.add_argument("--nocs-median-mm", type=float, default=1.0, help="limit on the NOCS reprojection median")
     p.add_argument("--nocs-p99-mm", type=float, default=3.0, help="limit on its 99th percentile")
     p.add_argument("--max-failures", type=int, default=20, help="failures printed (all are counted)")
+    p.set_defaults(func=cmd_validate)
 
 
 def cmd_validate(args: argparse.Namespace) -> int:
@@ -37,10 +42,13 @@ def cmd_validate(args: argparse.Namespace) -> int:
     return 0 if report.ok else 1
 
 
-def _show_args(p: argparse.ArgumentParser) -> None:
+def _add_show(sub: argparse._SubParsersAction) -> None:
+    text = "draw samples' overlays (masks, part axes, 3D boxes, joint axes) into a PNG"
+    p = sub.add_parser("show", help=text, description=text)
     p.add_argument("dataset", type=Path, help="dataset folder, or one shard .tar")
     p.add_argument("key", nargs="*", help="sample keys (default: the first sample)")
     p.add_argument("--out", type=Path, default=Path("show.png"), help="PNG to write (default show.png)")
+    p.set_defaults(func=cmd_show)
 
 
 def cmd_show(args: argparse.Namespace) -> int:
@@ -64,10 +72,13 @@ def cmd_show(args: argparse.Namespace) -> int:
     return 0
 
 
-def _inspect_args(p: argparse.ArgumentParser) -> None:
+def _add_inspect(sub: argparse._SubParsersAction) -> None:
+    text = "load a URDF or an RGB-D frame as the toolkit does and summarise it"
+    p = sub.add_parser("inspect", help=text, description=text)
     p.add_argument("path", type=Path, help="a URDF, or an RGB-D frame (its depth image or a reart folder)")
     p.add_argument("--layout", default=None, help="frame layout: reart, ucn, ycbv, tum, nyu, sun (guessed)")
     p.add_argument("--intrinsics", help="intrinsics JSON for a frame whose layout has none")
+    p.set_defaults(func=cmd_inspect)
 
 
 def _guess_layout(path: Path) -> tuple[str, Path]:
@@ -122,8 +133,11 @@ def cmd_inspect(args: argparse.Namespace) -> int:
     return 0
 
 
-def _demo_args(p: argparse.ArgumentParser) -> None:
+def _add_demo(sub: argparse._SubParsersAction) -> None:
+    text = "render a procedural box with a hinged lid at several joint states (a first look)"
+    p = sub.add_parser("demo", help=text, description=text)
     p.add_argument("--out", type=Path, default=Path("out/demo"), help="output folder")
+    p.set_defaults(func=cmd_demo)
 
 
 def cmd_demo(args: argparse.Namespace) -> int:
@@ -134,7 +148,9 @@ def cmd_demo(args: argparse.Namespace) -> int:
     return 0
 
 
-def _export_args(p: argparse.ArgumentParser) -> None:
+def _add_export(sub: argparse._SubParsersAction) -> None:
+    text = "export a dataset for other trainers: COCO instances (RLE masks) or BOP scene folders"
+    p = sub.add_parser("export", help=text, description=text)
     p.add_argument("format", choices=("coco", "bop"),
                    help="coco: instance masks as RLE; bop: BOP scene folders")
     p.add_argument("dataset", type=Path, help="dataset folder (manifest.json + shards), or one shard .tar")
@@ -153,6 +169,7 @@ def _export_args(p: argparse.ArgumentParser) -> None:
                    help="coco: category list file (one name per line, parts as category/link): fixes the ids")
     p.add_argument("--amodal", action="store_true", help="coco: masks are the full (amodal) silhouettes")
     p.add_argument("--polygons", action="store_true", help="coco: segmentations as polygons, not RLE")
+    p.set_defaults(func=cmd_export)
 
 
 def cmd_export(args: argparse.Namespace) -> int:
@@ -173,7 +190,9 @@ def cmd_export(args: argparse.Namespace) -> int:
     return 0
 
 
-def _eval_args(p: argparse.ArgumentParser) -> None:
+def _add_eval(sub: argparse._SubParsersAction) -> None:
+    text = "score pose predictions against a dataset: AP at rotation / translation / 3D IoU thresholds"
+    p = sub.add_parser("eval", help=text, description=text)
     p.add_argument("pred", type=Path,
                    help="predictions (JSON lines or one JSON document; docs/evaluation.md)")
     p.add_argument("dataset", type=Path, help="dataset folder (manifest.json + shards), or one shard .tar")
@@ -187,6 +206,7 @@ def _eval_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--only-predicted", action="store_true",
                    help="score only the samples that have an entry in PRED")
     p.add_argument("--directed-axes", action="store_true", help="a flipped joint axis counts as 180 deg off")
+    p.set_defaults(func=cmd_eval)
 
 
 def cmd_eval(args: argparse.Namespace) -> int:
@@ -206,22 +226,40 @@ def cmd_eval(args: argparse.Namespace) -> int:
     return 0
 
 
-Command = tuple[str, Callable[[argparse.ArgumentParser], None], Callable[[argparse.Namespace], int]]
-# name -> (help, add_arguments, run); a new subcommand is one more line here.
-COMMANDS: dict[str, Command] = {
-    "validate": ("re-derive every label from the pixels; exit non-zero on any disagreement",
-                 _validate_args, cmd_validate),
-    "show": ("draw samples' overlays (masks, part axes, 3D boxes, joint axes) into a PNG",
-             _show_args, cmd_show),
-    "inspect": ("load a URDF or an RGB-D frame as the toolkit does and summarise it", _inspect_args,
-                cmd_inspect),
-    "demo": ("render a procedural box with a hinged lid at several joint states (a first look)",
-             _demo_args, cmd_demo),
-    "export": ("export a dataset for other trainers: COCO instances (RLE masks) or BOP scene folders",
-               _export_args, cmd_export),
-    "eval": ("score pose predictions against a dataset: AP at rotation / translation / 3D IoU thresholds",
-             _eval_args, cmd_eval),
-}
+def _add_label_sequence(sub: argparse._SubParsersAction) -> None:
+    text = ("label a real RGB-D video of an articulated object (clicks + ICP on the first frame, "
+            "propagation, touch-ups) into shards (docs/track.md)")
+    p = sub.add_parser("label-sequence", help=text, description=text)
+    p.add_argument("sequence", type=Path, help="folder of RGB-D frames in a known layout")
+    p.add_argument("--layout", required=True, help="frame layout (reart, 7scenes, ucn, tum, bop, generic, ...)")
+    p.add_argument("--model", type=Path, required=True, help="exported model package (its folder or URDF)")
+    p.add_argument("--clicks", nargs="+", required=True, metavar="U,V:X,Y,Z",
+                   help=">= 3 pairs on the first frame: pixel u,v and the model-frame point x,y,z (metres)")
+    p.add_argument("--joint", nargs="*", metavar="NAME=VALUE", help="joint states the first fit starts from")
+    p.add_argument("--correct", action="append", metavar="K:FIX",
+                   help="fix frame K and re-propagate from it: K:U,V:X,Y,Z;U,V:X,Y,Z;... or K:NAME=VALUE")
+    p.add_argument("--out", type=Path, required=True, help="dataset folder to write (shards + manifest.json)")
+    p.add_argument("--frames", help="START:STOP:STEP of the sequence's frames (default all)")
+    p.add_argument("--pattern", help="only frame files matching this glob")
+    p.add_argument("--intrinsics", help="intrinsics file for a layout without them")
+    p.add_argument("--scale", type=float, default=1.0, help="metres per model unit (default 1)")
+    p.add_argument("--reanchor-every", type=int, default=5, help="frames between registrations to the anchor")
+    p.add_argument("--min-inlier-share", type=float, default=0.97, help="a fit below this share is poor")
+    p.add_argument("--max-residual-mm", type=float, default=6.0, help="a fit above this residual is poor")
+    p.add_argument("--keep-poor", action="store_true", help="write poor frames too (flagged in their labels)")
+    p.add_argument("--force", action="store_true", help="replace a non-empty OUT")
+    p.set_defaults(func=cmd_label_sequence)
+
+
+def cmd_label_sequence(args: argparse.Namespace) -> int:
+    from .track.cli import run_label_sequence
+
+    return run_label_sequence(args)
+
+
+#: The subcommands, in help order: each adds its parser (help, options, ``func``) to the subparsers.
+COMMANDS: tuple[Callable[[argparse._SubParsersAction], None], ...] = (
+    _add_validate, _add_show, _add_inspect, _add_demo, _add_export, _add_eval, _add_label_sequence)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -231,16 +269,14 @@ def build_parser() -> argparse.ArgumentParser:
                     "with part masks, part poses, joint labels and NOCS maps).")
     parser.add_argument("-v", "--verbose", action="store_true", help="log progress and details")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
-    for name, (help_, add_args, run) in COMMANDS.items():
-        p = sub.add_parser(name, help=help_, description=help_)
-        add_args(p)
-        p.set_defaults(run=run)
+    for add in COMMANDS:
+        add(sub)
     return parser
 
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
-    return run_command("reart-data", args.run, args, verbose=args.verbose)
+    return run_command("reart-data", args.func, args, verbose=args.verbose)
 
 
 if __name__ == "__main__":

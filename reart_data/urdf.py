@@ -150,12 +150,13 @@ def read_materials(robot: etree._Element, where: str | Path) -> dict[str, np.nda
 
 
 def read_visuals(link: etree._Element, materials: dict[str, np.ndarray], model_dir: Path,
-                 where: str | Path) -> list[UrdfVisual]:
-    """The ``<visual>`` elements of a ``<link>``, mesh paths resolved inside ``model_dir``."""
+                 where: str | Path, tag: str = "visual") -> list[UrdfVisual]:
+    """The ``<visual>`` elements of a ``<link>`` (``tag="collision"``: its ``<collision>`` ones, no
+    colour), mesh paths resolved inside ``model_dir``."""
     name = link.get("name")
     out = []
-    for i, vis in enumerate(link.findall("visual")):
-        what = f"link '{name}' visual {i}"
+    for i, vis in enumerate(link.findall(tag)):
+        what = f"link '{name}' {tag} {i}"
         T = read_origin(vis, where, what)
         rgba = None
         mat = vis.find("material")

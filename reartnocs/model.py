@@ -26,11 +26,13 @@ from .pointnet2 import PointNet2, SharedMLP
 
 @dataclass
 class ModelConfig:
-    """Network size: ``max_parts`` K, ``width`` channel multiplier, the set abstraction levels."""
+    """Network size: ``max_parts`` K, ``width`` channel multiplier, the set abstraction levels.
+    The training config's ``model:`` section (``reartnocs.train.NetConfig``) is this plus the
+    input and loss settings; the defaults here are its defaults."""
 
     max_parts: int = 8
-    width: float = 1.0
-    npoints: list[int] = field(default_factory=lambda: [512, 128, 32])
+    width: float = 0.5
+    npoints: list[int] = field(default_factory=lambda: [256, 64, 16])
     radii: list[float] = field(default_factory=lambda: [0.1, 0.2, 0.4])
     nsamples: list[int] = field(default_factory=lambda: [32, 32, 32])
     head_channels: int = 128

@@ -74,14 +74,11 @@ class DataConfig:
 
 
 @dataclass
-class NetConfig:
+class NetConfig(ModelConfig):
+    """The ``model:`` section: the network (:class:`ModelConfig`, its fields and defaults) and the
+    points it reads (``num_points`` per crop, in ``frame``) and how its NOCS is judged."""
+
     num_points: int = 1024
-    max_parts: int = 8
-    width: float = 0.5
-    npoints: list[int] = field(default_factory=lambda: [256, 64, 16])
-    radii: list[float] = field(default_factory=lambda: [0.1, 0.2, 0.4])
-    nsamples: list[int] = field(default_factory=lambda: [32, 32, 32])
-    head_channels: int = 128
     frame: str = "desk"      # input frame of the crops: "desk" (gravity-aligned) or "camera"
     mirror_nocs: bool = True  # handedness-free NOCS loss; poses resolve the mirror (reartnocs.loss)
 
@@ -119,9 +116,8 @@ class Config:
         return dataclasses.asdict(self)
 
     def model_config(self) -> ModelConfig:
-        m = self.model
-        return ModelConfig(m.max_parts, m.width, list(m.npoints), list(m.radii), list(m.nsamples),
-                           m.head_channels)
+        values = {f.name: getattr(self.model, f.name) for f in dataclasses.fields(ModelConfig)}
+        return ModelConfig(**{k: list(v) if isinstance(v, list) else v for k, v in values.items()})
 
     def crop(self, jitter: float | None = None) -> CropParams:
         return CropParams(self.model.num_points, self.model.max_parts,
@@ -438,7 +434,8 @@ class _EvalAccumulator:
                     errs.append(np.linalg.norm(p["nocs"][ok] - mirror_nocs(cloud["nocs"][ok]), axis=1))
                 self.nocs_err.extend(min(errs, key=np.mean).tolist())
             mirror = self.mirror and (self.mirror_categories is None or inst.get("category") in self.mirror_categories)
-            pi = instance_prediction(inst, cloud, p, refine=self.refine, mirror=mirror)
+            pi = instance_prediction(inst, cloud, p, refine=self.refine, score=float(inst.get("score", 1.0)),
+                                     mirror=mirror)   # a detection's score; labels have none
             self.preds.setdefault(sample.key, []).append(pi)
             by_id = {q["part_id"]: q for q in pi["parts"]}
             jt = {j["child"]: j for j in pi["joints"]}

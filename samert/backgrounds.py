@@ -399,9 +399,9 @@ def load_desk(lib: BackgroundLibrary, id_: str, params: DeskParams | None = None
 
 # ------------------------------------------------------------------------------------- drawing
 def _project(K: Intrinsics, pts: np.ndarray) -> np.ndarray:
-    pts = np.asarray(pts, dtype=float)
-    z = np.maximum(pts[..., 2], 1e-6)
-    return np.stack([K.fx * pts[..., 0] / z + K.cx, K.fy * pts[..., 1] / z + K.cy], axis=-1)
+    pts = np.array(pts, dtype=float)
+    pts[..., 2] = np.maximum(pts[..., 2], 1e-6)
+    return K.project(pts)
 
 
 def _ring_px(desk: Desk, K: Intrinsics, xy: np.ndarray) -> np.ndarray:

@@ -18,9 +18,13 @@ from pathlib import Path
 
 import yaml
 
+from reart_data.categories import PLACED_SIZE_M
 from reart_data.errors import InputError
 
 MAX_IMAGES = 100_000_000
+#: How joint states are drawn (``placement.joint_sampling``): uniform within the limits, the rest
+#: state, or one of the limits (either end).
+JOINT_SAMPLING = ("uniform", "rest", "limits")
 
 
 @dataclass
@@ -44,9 +48,8 @@ class BackgroundsConfig:
 class PlacementConfig:
     objects_per_image: list[int] = field(default_factory=lambda: [3, 6])   # [min, max]
     scale_m: dict[str, list[float]] = field(default_factory=lambda: {
-        "box": [0.10, 0.25], "stapler": [0.10, 0.20], "cutter": [0.12, 0.18], "drawer": [0.20, 0.40],
-        "scissors": [0.12, 0.20], "default": [0.10, 0.30]})   # size (rest-state box diagonal), metres
-    joint_sampling: str = "uniform"            # uniform | rest | limits: how joint states are drawn
+        k: list(v) for k, v in PLACED_SIZE_M.items()})   # size (rest-state box diagonal), metres
+    joint_sampling: str = "uniform"            # one of JOINT_SAMPLING: how joint states are drawn
     drop_height_m: float = 0.02
     max_tries: int = 20                        # placement/physics attempts per scene
     images_per_arrangement: int = 4            # settle once, re-place on other desks, this many images
@@ -223,8 +226,8 @@ def _validate(cfg: JobConfig, src: Path | str) -> None:
             bad(f"'placement.scale_m.{name}' must be [min, max] metres, got {rng}")
     if cfg.models.split not in ("seen", "unseen", "all"):
         bad(f"'models.split' must be seen, unseen or all, got {cfg.models.split!r}")
-    if cfg.placement.joint_sampling not in ("uniform", "rest", "limits"):
-        bad("'placement.joint_sampling' must be uniform, rest or limits, "
+    if cfg.placement.joint_sampling not in JOINT_SAMPLING:
+        bad(f"'placement.joint_sampling' must be one of {', '.join(JOINT_SAMPLING)}, "
             f"got {cfg.placement.joint_sampling!r}")
     if not 0 <= cfg.textures.probability <= 1:
         bad(f"'textures.probability' must be in [0, 1], got {cfg.textures.probability}")
@@ -334,12 +337,7 @@ backgrounds:
 placement:
   objects_per_image: [3, 6]
   scale_m:               # object size (rest-state box diagonal) per category, metres
-    box: [0.10, 0.25]
-    stapler: [0.10, 0.20]
-    cutter: [0.12, 0.18]
-    drawer: [0.20, 0.40]
-    scissors: [0.12, 0.20]
-    default: [0.10, 0.30]
+{scale_m}
   joint_sampling: uniform  # uniform within limits | rest | limits (either end)
   drop_height_m: 0.02
   max_tries: 20          # placement + physics attempts per scene before giving up on it
@@ -371,4 +369,4 @@ composite:
 desk: {}                 # desk-finder parameters (samert.desk.DeskParams, docs/backgrounds.md), e.g.
                          #   up: [0, 0, -1]   camera-frame up for a camera looking straight down
                          #   min_confidence: 0.7
-"""
+""".replace("{scale_m}", "\n".join(f"    {k}: [{lo:.2f}, {hi:.2f}]" for k, (lo, hi) in PLACED_SIZE_M.items()))

@@ -211,7 +211,7 @@ class Desk:
         if K is None:
             raise ValueError("pixels_to_desk needs intrinsics")
         uv = np.asarray(uv, dtype=float).reshape(-1, 2)
-        rays = np.stack([(uv[:, 0] - K.cx) / K.fx, (uv[:, 1] - K.cy) / K.fy, np.ones(len(uv))], axis=1)
+        rays = K.backproject_pixels(uv, np.ones(len(uv)))  # z = 1
         den = rays @ self.normal
         with np.errstate(divide="ignore", invalid="ignore"):
             t = np.where(den < -1e-9, -self.offset / den, np.nan)

@@ -1,6 +1,7 @@
 """Generation jobs: a config -> a dataset folder of shards, resumable and deterministic.
 
-The unit of work is a shard: shard ``i`` holds samples ``[i * shard_size, (i + 1) * shard_size)``.
+The unit of work is a shard: shard ``i`` holds samples ``[i * shard_size, (i + 1) * shard_size)``
+(the plan, :mod:`samert.plan`; each worker process is a :class:`~samert.worker.JobWorker`).
 Everything random in sample ``n`` derives from ``SeedSequence([seed, n])`` (its arrangement from
 the first sample of its group of ``images_per_arrangement`` inside the shard), so the bytes of a
 shard depend on the config alone, not on which worker made it or when. A shard is written to a
@@ -20,34 +21,26 @@ from __future__ import annotations
 
 import contextlib
 import logging
-import math
 import os
 import time
 from collections import Counter
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import numpy as np
-
 from reart_data.errors import InputError
 from reart_data.io import atomic_write_text
 from reart_data.shards import iter_labels, save_manifest, sha256_file, shard_name, write_shard
 
 from .config import JobConfig
+from .plan import shard_ranges
+from .ray_executor import run_ray
+from .worker import JobWorker, WorkerBug, WorkerDied, prepare
 
 log = logging.getLogger(__name__)
 
 JOB_FILE = "job.json"
 LOCK_FILE = ".samert.lock"
-STAGES = ("physics", "render", "shadows", "composite", "labels", "encode")
-
-
-@dataclass
-class ShardResult:
-    index: int
-    entry: dict
-    times: dict[str, float] = field(default_factory=dict)
-    rejected: dict[str, int] = field(default_factory=dict)
+STAGES = ("physics", "render", "amodal", "shadows", "composite", "labels", "encode")
 
 
 @dataclass
@@ -77,16 +70,6 @@ class Summary:
         for id_, why in self.skipped_backgrounds:
             lines.append(f"skipped background {id_}: {why}")
         return "\n".join(lines)
-
-
-def shard_ranges(cfg: JobConfig) -> list[range]:
-    n = math.ceil(cfg.images / cfg.shard_size)
-    return [range(i * cfg.shard_size, min((i + 1) * cfg.shard_size, cfg.images)) for i in range(n)]
-
-
-def sample_seed(cfg: JobConfig, index: int) -> int:
-    """The per-sample seed: from the job seed and the sample index only."""
-    return int(np.random.SeedSequence([cfg.seed, index]).generate_state(1, np.uint64)[0] >> 1)
 
 
 def job_digest(cfg: JobConfig, context: dict) -> str:
@@ -210,34 +193,6 @@ def write_manifest(cfg: JobConfig, out: Path, models: dict, backgrounds: list[st
 
 
 # ----------------------------------------------------------------------------------- workers
-class WorkerDied(RuntimeError):
-    """A worker process ended (killed by a signal, e.g. the OOM killer) before finishing its shard.
-    Not the user's input at fault: the CLI prints this one line and exits 1."""
-
-
-class WorkerBug(RuntimeError):
-    """An unexpected exception inside a worker (a bug, not bad input); ``traceback`` is the
-    worker's formatted traceback. The CLI prints it (and keeps it in a log file) and exits 1."""
-
-    def __init__(self, message: str, traceback: str = ""):
-        super().__init__(message)
-        self.traceback = traceback
-
-
-_WORKER = None
-
-
-def _init_worker(cfg_dict: dict, context: dict) -> None:
-    global _WORKER
-    from .worker import JobWorker
-
-    _WORKER = JobWorker(JobConfig.from_dict(cfg_dict), context)
-
-
-def _make_shard(index: int) -> ShardResult:
-    return _WORKER.make_shard(index)
-
-
 def die_with_parent(parent_pid: int) -> None:
     """Make this (worker) process end when ``parent_pid`` does, even after kill -9 of the parent:
     ``prctl(PR_SET_PDEATHSIG, SIGKILL)`` on Linux, and a thread that watches the parent id."""
@@ -275,10 +230,10 @@ def _worker_main(conn, cfg_dict: dict, context: dict, parent_pid: int, log_level
     die_with_parent(parent_pid)
     logging.basicConfig(level=log_level, format="%(levelname)s %(name)s: %(message)s")
     try:
-        _init_worker(cfg_dict, context)
+        worker = JobWorker(JobConfig.from_dict(cfg_dict), context)
         while (index := conn.recv()) is not None:
             try:
-                conn.send(("done", index, _make_shard(index)))
+                conn.send(("done", index, worker.make_shard(index)))
             except Exception as e:  # noqa: BLE001 - reported to the parent, which decides
                 conn.send(("error", index, _describe(e)))
                 return
@@ -363,8 +318,6 @@ def _run_local(cfg: JobConfig, context: dict, pending: list[int], workers: int):
 def generate(cfg: JobConfig, out: str | Path, workers: int | None = None, progress: bool = True,
              executor: str = "local") -> Summary:
     """Run (or finish) the job ``cfg`` into ``out``; see the module docstring."""
-    from .worker import prepare
-
     if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
         raise InputError(f"--workers must be at least 1, got {workers}")
     if executor not in ("local", "ray"):
@@ -405,13 +358,11 @@ def _run(executor: str, cfg: JobConfig, context: dict, pending: list[int], worke
     if not pending:
         return
     if executor == "ray":
-        from .ray_executor import run_ray
-
         yield from run_ray(cfg, context, pending, workers)
-    elif workers == 1:
-        _init_worker(cfg.to_dict(), context)
+    elif workers == 1:  # in this process, with the config as a worker process receives it
+        worker = JobWorker(JobConfig.from_dict(cfg.to_dict()), context)
         for i in pending:
-            yield _make_shard(i)
+            yield worker.make_shard(i)
     else:
         yield from _run_local(cfg, context, pending, workers)
 
@@ -420,5 +371,4 @@ def cpu_count() -> int:
     return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
 
 
-__all__ = ["Summary", "WorkerBug", "WorkerDied", "generate", "job_digest", "sample_seed", "shard_ranges",
-           "write_manifest", "write_shard"]
+__all__ = ["Summary", "WorkerBug", "WorkerDied", "generate", "job_digest", "write_manifest", "write_shard"]

@@ -1,5 +1,5 @@
 """Placement: choose models, scales, joint states and spots on a desk, drop them with physics, and
-record the settled scene; plus an engine-independent check of the result.
+record the settled scene (the engine-independent check of the result: ``samert.plausibility``).
 
 Frames and units: metres, radians. The desk frame (``Desk.T_cam_desk``: z up along the plane
 normal, the plane at z = 0) is the physics world; the Scene records poses in the OpenCV camera
@@ -25,6 +25,11 @@ One scene (:meth:`ScenePlacer.place`), seeded by ``seed`` only:
    (a *try*); after ``max_tries`` tries, rejects are only removed. ``Scene.tries`` counts the
    tries, ``Scene.stats`` the reasons, steps and times.
 
+Collision pieces (``reart_data.collision``): those the model's package ships (FAOM's export
+writes them: ``collision/<link>_<k>.obj``), else, for a part without convex pieces of its own
+(PartNet-Mobility), a decomposition of its visual meshes (cached on disk);
+``PlacementParams.package_collision=False`` decomposes every part.
+
 Bad input never stops a batch: a model that does not load or has no size range is left out of the
 placer (``ScenePlacer.excluded``); a model too big for a desk is skipped on that desk
 (``stats['skipped_models']``); a desk with no free room raises :class:`PlacementError` naming the
@@ -35,36 +40,33 @@ from __future__ import annotations
 
 import logging
 import time
-import weakref
 from collections import Counter
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 import numpy as np
 import shapely
-import trimesh
 from scipy.spatial import ConvexHull, QhullError
 from shapely import affinity
 from shapely.geometry import MultiPolygon, Polygon
 from shapely.ops import polylabel, unary_union
 
 from reart_data.camera import Intrinsics
-from reart_data.errors import InputError
-from reart_data.model import ArticulatedModel
-from reart_data.transforms import apply, axis_angle, invert, make_T
-
-from .collision import (
+from reart_data.categories import PLACED_SIZE_M
+from reart_data.collision import (
     ConvexPieces,
     DecompositionParams,
-    MeshProbe,
-    box_penetration,
     convex_pieces,
     merged_mesh,
-    penetration_depth,
-    solid_mesh,
-    surface_points,
+    package_pieces,
+    pieces_of,
 )
+from reart_data.errors import InputError
+from reart_data.model import ArticulatedModel
+from reart_data.transforms import apply, axis_angle, make_T
+
+from .config import JOINT_SAMPLING
 from .desk import Desk
 from .library import ModelEntry
 from .physics import Body, PhysicsParams, PhysicsWorld, physics_urdf, piece_inertia
@@ -72,15 +74,6 @@ from .regions import sample_in_region
 from .scene import PlacedInstance, Scene
 
 log = logging.getLogger(__name__)
-
-# Size (rest-state box diagonal, metres) per category; "default" for the others.
-DEFAULT_SCALE_M: dict[str, tuple[float, float]] = {
-    "stapler": (0.10, 0.20), "box": (0.10, 0.25), "laptop": (0.25, 0.40), "eyeglasses": (0.12, 0.17),
-    "trashcan": (0.15, 0.30), "storagefurniture": (0.20, 0.40), "table": (0.20, 0.40),
-    "drawer": (0.20, 0.40), "cutter": (0.12, 0.18), "scissors": (0.12, 0.20),
-}
-JOINT_SAMPLING = ("uniform", "rest", "limits")
-
 
 class PlacementError(InputError):
     """A desk that takes no instance (no free room, or nothing fitted); names the frame."""
@@ -94,7 +87,7 @@ class PlacementParams:
     """
 
     objects_per_image: tuple[int, int] = (3, 6)
-    scale_m: Mapping[str, tuple[float, float]] = field(default_factory=lambda: dict(DEFAULT_SCALE_M))
+    scale_m: Mapping[str, tuple[float, float]] = field(default_factory=lambda: dict(PLACED_SIZE_M))
     joint_sampling: str = "uniform"          # uniform within limits | rest | limits (either end)
     drop_height_m: float = 0.02
     max_tries: int = 20                      # physics tries (drop + settle) that may add instances
@@ -105,6 +98,7 @@ class PlacementParams:
     contact_tolerance_m: float = 0.001       # physics contacts deeper than this: intersecting
     touch_m: float = 0.001                   # a desk contact within this: resting on the desk
     min_visible_px: int = 1                  # a rendered instance with fewer visible pixels is dropped
+    package_collision: bool = True           # the package's convex pieces where it ships them
     decomposition: DecompositionParams = field(default_factory=DecompositionParams)
     physics: PhysicsParams = field(default_factory=PhysicsParams)
 
@@ -172,7 +166,8 @@ class PreparedModel:
 
 def prepare_model(entry: ModelEntry, params: PlacementParams, cache: str | Path | None = None
                   ) -> PreparedModel:
-    """Load a library model and its (cached) convex pieces. InputError names the model."""
+    """Load a library model and its convex pieces (the package's, else decomposed and cached; see
+    the module docstring). InputError names the model."""
     rng = params.size_range(entry.category)
     if rng is None:
         raise InputError(f"no size range for category {entry.category!r} (placement scale_m has no "
@@ -181,10 +176,14 @@ def prepare_model(entry: ModelEntry, params: PlacementParams, cache: str | Path 
     if not model.parts:
         raise InputError("model has no visual geometry", entry.id)
     t0 = time.perf_counter()
+    shipped = package_pieces(entry.urdf) if params.package_collision else {}
     pieces = {}
     for name in model.parts:
-        pieces[name] = convex_pieces(merged_mesh(model.links[name].meshes), params.decomposition,
-                                     cache, name=f"{entry.id}/{name}")
+        if name in shipped:
+            pieces[name] = pieces_of(shipped[name], cache, name=f"{entry.id}/{name}")
+        else:
+            pieces[name] = convex_pieces(merged_mesh(model.links[name].meshes), params.decomposition,
+                                         cache, name=f"{entry.id}/{name}")
     if not any(piece_inertia(p, 1.0, 1.0) for p in pieces.values()):
         raise InputError("its collision pieces have no volume: cannot simulate", entry.id)
     return PreparedModel(entry, model, pieces, rng, time.perf_counter() - t0)
@@ -234,7 +233,7 @@ class _Candidate:
 
 class ScenePlacer:
     """Places library models on desks with physics. Keep one per process (it owns a pybullet
-    client); models are loaded and decomposed on first use (decompositions cached on disk)."""
+    client); models and their collision pieces are loaded on first use (decompositions cached on disk)."""
 
     def __init__(self, models: Sequence[ModelEntry], params: PlacementParams | None = None,
                  cache: str | Path | None = None):
@@ -452,153 +451,6 @@ def _inradius(region) -> float:
         pt = polylabel(poly, tolerance=tol)
         best = max(best, float(poly.boundary.distance(pt)))
     return best
-
-
-# ------------------------------------------------------------------------------- checking
-
-@dataclass
-class InstanceCheck:
-    """Measured on the visual meshes, desk frame, metres."""
-
-    instance_id: int
-    model_id: str
-    float_m: float                 # lowest point above the desk (or an obstacle top beneath it)
-    desk_penetration_m: float      # lowest point below the desk plane
-    obstacle_penetration_m: float  # deepest reach into an obstacle box
-    joints_in_limits: bool
-    joint_faults: list[str] = field(default_factory=list)
-
-
-@dataclass
-class SceneCheck:
-    instances: list[InstanceCheck]
-    pair_penetration_m: dict[tuple[int, int], float]   # (id a, id b) -> depth
-    pair_clearance_m: dict[tuple[int, int], float] = field(default_factory=dict)  # surface gap, 0 if crossing
-
-    @property
-    def min_clearance_m(self) -> float | None:
-        """Closest approach of two instances' visual surfaces (None with fewer than two)."""
-        return min(self.pair_clearance_m.values(), default=None)
-
-    @property
-    def max_float_m(self) -> float:
-        return max((i.float_m for i in self.instances), default=0.0)
-
-    @property
-    def max_penetration_m(self) -> float:
-        """Deepest interpenetration: instance pairs, desk, obstacles."""
-        vals = [*self.pair_penetration_m.values(), *(i.desk_penetration_m for i in self.instances),
-                *(i.obstacle_penetration_m for i in self.instances)]
-        return max(vals, default=0.0)
-
-    @property
-    def joints_ok(self) -> bool:
-        return all(i.joints_in_limits for i in self.instances)
-
-    def faults(self, max_float_m: float = 0.003, max_penetration_m: float = 0.002) -> list[str]:
-        """Human-readable violations of the given limits."""
-        out = []
-        for i in self.instances:
-            tag = f"instance {i.instance_id} ({i.model_id})"
-            if i.float_m > max_float_m:
-                out.append(f"{tag} floats {i.float_m * 1000:.2f} mm")
-            if i.desk_penetration_m > max_penetration_m:
-                out.append(f"{tag} is {i.desk_penetration_m * 1000:.2f} mm into the desk")
-            if i.obstacle_penetration_m > max_penetration_m:
-                out.append(f"{tag} is {i.obstacle_penetration_m * 1000:.2f} mm into an obstacle")
-            out += [f"{tag}: {f}" for f in i.joint_faults]
-        for (a, b), d in self.pair_penetration_m.items():
-            if d > max_penetration_m:
-                out.append(f"instances {a} and {b} interpenetrate by {d * 1000:.2f} mm")
-        return out
-
-
-_SOLIDS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()   # model -> {part: solid mesh}
-
-
-def _part_solid(model: ArticulatedModel, name: str) -> trimesh.Trimesh:
-    per_model = _SOLIDS.setdefault(model, {})
-    if name not in per_model:
-        per_model[name] = solid_mesh(merged_mesh(model.links[name].meshes))
-    return per_model[name]
-
-
-def instance_mesh(inst: PlacedInstance, model: ArticulatedModel, T_frame_cam: np.ndarray
-                  ) -> tuple[trimesh.Trimesh, trimesh.Trimesh]:
-    """The instance's visual geometry (all parts) in a frame, metres, from its recorded link
-    poses; and the same as a solid for inside tests (:func:`samert.collision.solid_mesh` per part)."""
-    meshes, solids = [], []
-    S = np.diag([inst.scale, inst.scale, inst.scale, 1.0])
-    for name in model.parts:
-        T = T_frame_cam @ inst.T_cam_link[name] @ S
-        for m in model.links[name].meshes:
-            meshes.append(trimesh.Trimesh(apply(T, m.vertices), m.faces, process=False))
-        solid = _part_solid(model, name)
-        solids.append(trimesh.Trimesh(apply(T, solid.vertices), solid.faces, process=False))
-    offs = np.cumsum([0] + [len(m.vertices) for m in solids[:-1]])
-    solid = trimesh.Trimesh(np.concatenate([m.vertices for m in solids]),
-                            np.concatenate([m.faces + o for m, o in zip(solids, offs, strict=True)]),
-                            process=False)
-    return merged_mesh(meshes), solid
-
-
-def check_scene(scene: Scene, desk: Desk, models: Mapping[str, ArticulatedModel] | Callable | None = None,
-                spacing: float = 0.002, reach: float = 0.02, contact_band: float = 0.002) -> SceneCheck:
-    """Measure a settled scene on the visual meshes, without the physics engine.
-
-    ``models`` maps a model id to its :class:`ArticulatedModel` (or is a callable taking the
-    instance; default: load ``urdf_path``). Per instance: the lowest visual point's height above
-    the desk plane, or above an obstacle's top where it lies over that obstacle (within
-    ``contact_band`` of the top or higher); how far it reaches below the plane and into each
-    obstacle box; joint states within limits. Per pair of instances: the interpenetration depth of
-    their visual meshes (:func:`samert.collision.penetration_depth`, surface points ``spacing``
-    apart, examined within ``reach`` of the other surface) and their clearance (python-fcl).
-    """
-    T_desk_cam = invert(desk.T_cam_desk)
-
-    def model_of(inst: PlacedInstance) -> ArticulatedModel:
-        if callable(models):
-            return models(inst)
-        if models is not None and inst.model_id in models:
-            return models[inst.model_id]
-        return ArticulatedModel.from_urdf(inst.urdf_path)
-
-    meshes, probes, points, checks = {}, {}, {}, []
-    boxes = [(o.T_desk_box(), o.extents, o.footprint(), o.height) for o in desk.obstacles]
-    for inst in scene.instances:
-        model = model_of(inst)
-        mesh, solid = instance_mesh(inst, model, T_desk_cam)
-        meshes[inst.instance_id] = mesh
-        probes[inst.instance_id] = MeshProbe(mesh, solid)
-        points[inst.instance_id] = surface_points(mesh, spacing)
-        v = np.asarray(mesh.vertices)
-        h = v[:, 2]
-        gap = h.copy()
-        for _, _, foot, top in boxes:
-            over = shapely.contains_xy(foot, v[:, 0], v[:, 1]) & (h >= top - contact_band)
-            gap[over] = np.minimum(gap[over], h[over] - top)
-        obst = 0.0
-        for T, ext, _, _ in boxes:
-            obst = max(obst, box_penetration(probes[inst.instance_id], points[inst.instance_id], T, ext,
-                                             spacing, reach))
-        faults = []
-        for jn, val in inst.joint_state.items():
-            j = model.joints.get(jn)
-            if j is None or not j.actuated:
-                faults.append(f"joint {jn!r} is not an actuated joint of the model")
-            elif j.type != "continuous" and not (j.lower <= val <= j.upper):
-                faults.append(f"joint {jn!r} state {val:.6g} outside [{j.lower:.6g}, {j.upper:.6g}]")
-        checks.append(InstanceCheck(inst.instance_id, inst.model_id, max(0.0, float(gap.min())),
-                                    max(0.0, -float(h.min())), obst, not faults, faults))
-    pairs, gaps = {}, {}
-    ids = [i.instance_id for i in scene.instances]
-    for k, a in enumerate(ids):
-        for b in ids[k + 1:]:
-            pairs[(a, b)] = penetration_depth(meshes[a], meshes[b], spacing, reach,
-                                              probes=(probes[a], probes[b]), points=(points[a], points[b]))
-            gaps[(a, b)] = probes[a].clearance(probes[b])
-    return SceneCheck(checks, pairs, gaps)
-
 
 
 def unseen_instances(labels: dict, min_visible_px: int = 1) -> dict[int, str]:

@@ -15,12 +15,11 @@ from pathlib import Path
 from reart_data.errors import InputError
 
 from .config import JobConfig
+from .worker import JobWorker, WorkerBug, WorkerDied
 
 
 def run_ray(cfg: JobConfig, context: dict, pending: list[int], workers: int):
-    """Yield :class:`~samert.job.ShardResult` objects as the actors finish shards."""
-    from .job import WorkerBug, WorkerDied
-
+    """Yield :class:`~samert.worker.ShardResult` objects as the actors finish shards."""
     try:
         import ray
         from ray.util import ActorPool
@@ -38,14 +37,10 @@ def run_ray(cfg: JobConfig, context: dict, pending: list[int], workers: int):
     @ray.remote(num_cpus=1)
     class ShardActor:
         def __init__(self, cfg_dict: dict, ctx: dict):
-            from samert import job
-
-            job._init_worker(cfg_dict, ctx)
+            self.worker = JobWorker(JobConfig.from_dict(cfg_dict), ctx)
 
         def make(self, index: int):
-            from samert import job
-
-            return job._make_shard(index)
+            return self.worker.make_shard(index)
 
     try:
         actors = [ShardActor.remote(cfg.to_dict(), context) for _ in range(max(1, workers))]

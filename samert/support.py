@@ -33,7 +33,7 @@ def _polygon_from_mask(mask: np.ndarray, n, d, R_dc, o_c, K: Intrinsics, s: int,
 
     def to_xy(cnt: np.ndarray) -> np.ndarray:
         c = cv2.approxPolyDP(cnt, params.polygon_epsilon_px, True).reshape(-1, 2).astype(float) * s
-        rays = np.stack([(c[:, 0] - K.cx) / K.fx, (c[:, 1] - K.cy) / K.fy, np.ones(len(c))], axis=1)
+        rays = K.backproject_pixels(c, np.ones(len(c)))  # z = 1
         den = rays @ n
         den = np.where(den < -1e-6, den, -1e-6)
         p = rays * (-d / den)[:, None]

@@ -3,7 +3,9 @@
 :func:`prepare` runs once in the main process: it loads the model library and its split, opens
 or imports the backgrounds and analyses their desks (cached), so that bad input is reported
 before anything is written. :class:`JobWorker` runs in each worker process: it keeps one
-renderer, one physics world and the caches, and makes whole shards.
+renderer, one physics world and the caches, and makes whole shards (:class:`ShardResult`; what
+the shards hold and their seeds: :mod:`samert.plan`). :class:`WorkerDied` and :class:`WorkerBug`
+are how a failed worker is reported.
 """
 
 from __future__ import annotations
@@ -15,6 +17,7 @@ import logging
 import time
 from collections import Counter
 from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -23,11 +26,37 @@ from reart_data.errors import InputError
 from reart_data.io import cache_dir
 from reart_data.shards import encode_sample, shard_name, write_encoded_shard
 
-from .backgrounds import BackgroundLibrary, analyse_library, import_backgrounds
+from .backgrounds import BackgroundLibrary, analyse_library, import_backgrounds, load_desk
 from .config import JobConfig
-from .library import load_library, split_models
+from .library import ModelEntry, load_library, split_models
+from .plan import sample_seed, shard_ranges
 
 log = logging.getLogger(__name__)
+
+
+@dataclass
+class ShardResult:
+    """A finished shard: its index, its manifest entry, the seconds per stage and the placement
+    rejections of its samples."""
+
+    index: int
+    entry: dict
+    times: dict[str, float] = field(default_factory=dict)
+    rejected: dict[str, int] = field(default_factory=dict)
+
+
+class WorkerDied(RuntimeError):
+    """A worker process ended (killed by a signal, e.g. the OOM killer) before finishing its shard.
+    Not the user's input at fault: the CLI prints this one line and exits 1."""
+
+
+class WorkerBug(RuntimeError):
+    """An unexpected exception inside a worker (a bug, not bad input); ``traceback`` is the
+    worker's formatted traceback. The CLI prints it (and keeps it in a log file) and exits 1."""
+
+    def __init__(self, message: str, traceback: str = ""):
+        super().__init__(message)
+        self.traceback = traceback
 
 
 def detect_layout(folder: str | Path) -> str:
@@ -159,7 +188,6 @@ class JobWorker:
         self.context = context
         self.out = Path(context["out"])
         self.library = BackgroundLibrary.open(context["background_root"])
-        from .library import ModelEntry
         from .placement import PlacementParams, ScenePlacer
 
         self.maker = SampleMaker(sample_params(cfg))
@@ -171,8 +199,6 @@ class JobWorker:
         self._arrangement: tuple[int, object, str] | None = None  # (group start, scene, background id)
 
     def frame_and_desk(self, id_: str):
-        from .backgrounds import load_desk
-
         if id_ not in self._frames:
             if len(self._frames) > 16:
                 self._frames.pop(next(iter(self._frames)))
@@ -180,9 +206,7 @@ class JobWorker:
             self._desks[id_] = load_desk(self.library, id_, self.cfg.desk_params())
         return self._frames[id_], self._desks[id_]
 
-    def make_shard(self, index: int):
-        from .job import ShardResult, shard_ranges
-
+    def make_shard(self, index: int) -> ShardResult:
         rng_range = shard_ranges(self.cfg)[index]
         times: Counter = Counter()
         rejected: Counter = Counter()
@@ -201,8 +225,6 @@ class JobWorker:
 
     def _samples(self, rng_range: range, times: Counter, rejected: Counter):
         """The samples of one shard, one at a time (stage times and rejections added up)."""
-        from .job import sample_seed
-
         for n in rng_range:
             t0 = time.perf_counter()
             scene, bg_id, why = self.scene(n, sample_seed(self.cfg, n), rng_range.start)

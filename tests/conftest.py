@@ -1,7 +1,14 @@
 """Shared fixtures. Real data comes from one setting: REART_REAL_DATA (path to ../shared/real).
 
 Where it is unset the real-data tests skip with a reason; with REART_REQUIRE_REAL_DATA=1 (CI)
-a missing folder is an error instead, so those tests can never silently skip there.
+a missing folder is an error instead, and so is any other skip (a missing dependency, say): under
+CI nothing may silently skip. Every test that uses the ``real_data`` fixture (directly or through
+another fixture) gets the ``real`` marker automatically, so ``-m "not real"`` runs exactly the
+tests that need no real data.
+
+Cache. Tests never touch the user's cache (``~/.cache/reart-data``): the session starts with
+``REART_CACHE_DIR`` set to a fresh temporary folder (inherited by the subprocesses the tests
+start), and ``fresh_cache`` gives a test its own empty one where a cold cache is the point.
 """
 
 from __future__ import annotations
@@ -17,15 +24,52 @@ def _real_root() -> Path | None:
     return Path(value).resolve() if value else None   # relative to where pytest runs
 
 
+def _required() -> bool:
+    return os.environ.get("REART_REQUIRE_REAL_DATA") == "1"
+
+
+def pytest_collection_modifyitems(config, items) -> None:
+    for item in items:
+        if "real_data" in getattr(item, "fixturenames", ()):
+            item.add_marker(pytest.mark.real)
+
+
+@pytest.hookimpl(hookwrapper=True)
+def pytest_runtest_makereport(item, call):
+    """Under REART_REQUIRE_REAL_DATA=1 (CI) nothing may skip: a skip is reported as a failure."""
+    outcome = yield
+    report = outcome.get_result()
+    if _required() and report.skipped and not hasattr(report, "wasxfail"):
+        reason = report.longrepr[2] if isinstance(report.longrepr, tuple) else str(report.longrepr)
+        report.outcome = "failed"
+        report.longrepr = f"skipped under REART_REQUIRE_REAL_DATA=1, which allows no skip: {reason}"
+
+
+@pytest.fixture(scope="session", autouse=True)
+def _session_cache(tmp_path_factory):
+    """The whole session's REART_CACHE_DIR: a fresh folder, never the user's cache."""
+    path = tmp_path_factory.mktemp("reart-cache")
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setenv("REART_CACHE_DIR", str(path))
+        yield path
+
+
+@pytest.fixture
+def fresh_cache(tmp_path_factory, monkeypatch) -> Path:
+    """An empty REART_CACHE_DIR for this test only (cold cache)."""
+    path = tmp_path_factory.mktemp("reart-cache-fresh")
+    monkeypatch.setenv("REART_CACHE_DIR", str(path))
+    return path
+
+
 @pytest.fixture(scope="session")
 def real_data() -> Path:
     """Root of the real test data (``../shared/real``)."""
     root = _real_root()
-    required = os.environ.get("REART_REQUIRE_REAL_DATA") == "1"
     if root is None or not (root / "README.md").is_file():
         reason = ("REART_REAL_DATA is not set" if root is None
                   else f"REART_REAL_DATA={root} holds no real data (no README.md)")
-        if required:
+        if _required():
             pytest.fail(f"{reason}, but REART_REQUIRE_REAL_DATA=1", pytrace=False)
         pytest.skip(reason)
     return root

@@ -11,14 +11,21 @@ intrinsics and metric depth, and ``samert.desk.find_desk`` finds the desk that w
 
 from __future__ import annotations
 
+import importlib.util
 import json
+import sys
 from collections import Counter
 from pathlib import Path
 
 import numpy as np
 import pytest
+import trimesh
+from scipy.spatial import cKDTree
 
+from faom import sweep
+from reart_data.categories import SIZES
 from reart_data.model import ArticulatedModel
+from reart_data.transforms import apply
 
 ROOT = Path(__file__).resolve().parents[1]
 ASSETS = ROOT / "assets"
@@ -34,9 +41,6 @@ TEMPLATES = {
     "scissors": {"type": "revolute", "counts": {1}, "base": False},  # two blades, neither a base
 }
 SEED_CATEGORY = {"scissors": "scissor"}
-# Longest side at rest (metres) per category: hand-scale objects.
-SIZE_M = {"box": (0.10, 0.26), "stapler": (0.12, 0.18), "cutter": (0.12, 0.18), "drawer": (0.20, 0.36),
-          "scissors": (0.12, 0.21)}
 
 
 def _index() -> list[dict]:
@@ -93,9 +97,9 @@ def test_templates_agree_with_the_seed(real_data):
 
 def test_metric_size_and_limits(models):
     for model_id, (entry, model) in models.items():
-        lo, hi = SIZE_M[entry["category"]]
+        lo, hi = SIZES[entry["category"]].bundled
         ext = model.object_norm.extents
-        assert lo <= ext.max() <= hi, f"{model_id}: longest side {ext.max():.3f} m"
+        assert lo <= model.object_norm.scale <= hi, f"{model_id}: diagonal {model.object_norm.scale:.3f} m"
         for name in model.movable_joints:
             j = model.joints[name]
             assert j.lower is not None and j.upper is not None
@@ -146,30 +150,92 @@ def test_parts_do_not_interpenetrate_along_the_sweep(models):
                     assert hit == 0, f"{model_id}: {a} and {b} cross at {f:.2f} of the range"
 
 
-def test_faom_check_passes_on_the_exported_models(models):
+@pytest.fixture(scope="module")
+def designs() -> dict:
+    """model id -> its procedural design (``assets/shapes.py``): the parts and joints the build
+    was given as truth, in the MODEL frame (the scan's frame)."""
+    spec = importlib.util.spec_from_file_location("assets_shapes", ASSETS / "shapes.py")
+    shapes = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = shapes  # (its dataclasses look their module up)
+    spec.loader.exec_module(shapes)
+    return {s.model_id: s for s in shapes.catalogue()}
+
+
+def test_exported_models_are_the_designed_ones(models, designs):
+    """Re-derived from the files (not from build_report.json): every exported part is its designed
+    part (the segmentation put every face where it belongs, none lost), and every joint lies on the
+    designed one. The export's frame is FAOM's canonical one: origin at the centre of the object's
+    box at rest, axes as scanned. Measured worst: area 2.3e-7 relative and a vertex 7.5e-7 m off
+    its part's surface (the OBJ's rounding), axis 0.0 deg, hinge line 0.02 mm; the build claims
+    < 0.5 deg and < 1 mm."""
+    assert set(designs) == set(models)
+    for model_id, (_, model) in models.items():
+        design = designs[model_id]
+        allv = np.concatenate([m.vertices for m in design.parts.values()])
+        centre = (allv.min(0) + allv.max(0)) / 2
+        # links by their joints' names: the export may name links differently
+        link_of = {}
+        for j in design.joints:
+            got = model.joints[j.name]
+            assert got.type == j.type, (model_id, j.name)
+            for ours, theirs in ((got.parent, j.parent), (got.child, j.child)):
+                assert link_of.setdefault(theirs, ours) == ours, (model_id, j.name)
+        assert sorted(link_of) == sorted(design.parts) and sorted(link_of.values()) == sorted(model.parts)
+        for name, part in design.parts.items():
+            link = link_of[name]
+            truth = part.copy()
+            truth.apply_translation(-centre)
+            v = apply(model.rest_poses[link], model.links[link].vertices)
+            d, _ = cKDTree(truth.vertices).query(v)
+            off = d > 1e-7  # vertices made by an exact cut lie on the part's faces, not on its vertices
+            if off.any():
+                d[off] = trimesh.proximity.closest_point(truth, v[off])[1]
+            area = sum(m.area for m in model.links[link].meshes)
+            assert d.max() < 5e-6, f"{model_id}: {link} has a vertex {d.max():.2e} m off {name}"  # parts: 1 mm apart
+            assert abs(area - truth.area) < 1e-6 * truth.area, f"{model_id}: {link} area {area} vs {truth.area}"
+        for j in design.joints:
+            o, a = model.joint_axis_line(j.name)
+            o_true, a_true = j.origin - centre, j.axis / np.linalg.norm(j.axis)
+            angle = np.degrees(np.arccos(np.clip(a @ a_true, -1.0, 1.0)))
+            assert angle < 0.5, f"{model_id}: {j.name} axis {angle:.3f} deg off"
+            if j.type == "revolute":  # the line, over the child's extent along it
+                child = apply(model.rest_poses[link_of[j.child]], model.links[link_of[j.child]].vertices)
+                t = (child - o_true) @ a_true
+                ends = o_true + np.outer([t.min(), t.max()], a_true)
+                rel = ends - o
+                dist = np.linalg.norm(rel - np.outer(rel @ a, a), axis=1).max()
+                assert dist < 0.001, f"{model_id}: {j.name} line {dist * 1000:.2f} mm off"
+            got = model.joints[j.name]
+            assert got.lower == pytest.approx(j.lower, abs=1e-6) and 0.3 * j.upper < got.upper <= j.upper + 1e-6
+
+
+def _guess(origin: np.ndarray, axis: np.ndarray, revolute: bool) -> tuple[np.ndarray, np.ndarray]:
+    """An annotator's first guess of a joint line: the axis tilted 4 deg towards the direction
+    perpendicular to it and to z (to x for an axis along z), a hinge line moved 4 mm
+    perpendicular to both (the build's guesses were 3-6 deg, 3-6 mm, in random directions)."""
+    ref = [1.0, 0.0, 0.0] if abs(axis[2]) > 0.9 else [0.0, 0.0, 1.0]
+    perp = np.cross(axis, ref)
+    perp /= np.linalg.norm(perp)
+    tilted = axis * np.cos(np.radians(4.0)) + perp * np.sin(np.radians(4.0))
+    return (origin + 0.004 * np.cross(axis, perp) if revolute else origin), tilted
+
+
+def test_faom_check_passes_the_exported_joints_and_rejects_a_guess(models):
     """FAOM's own check (faom.sweep) on the models as exported: every joint swept over its range
-    penetrates less than FAOM's tolerance and the child stays attached."""
-    sweep = pytest.importorskip("faom.sweep")
+    penetrates less than FAOM's tolerance and the child stays attached; the same joint as an
+    annotator's first guess (``_guess``) fails it, so passing means something. Measured: the
+    guesses penetrate 0.007-0.022 of the diagonal (box_02 least), the tolerance is 0.005."""
+    def passes(r) -> bool:
+        return r.max_pen <= sweep.PEN_TOL * r.diag and max(r.max_gap, r.max_gap_ends) <= sweep.GAP_TOL * r.diag
+
     for model_id, (_, model) in models.items():
         for name in model.movable_joints:
-            r = sweep.Sweeper(model, name, n_points=2000).run(n_steps=8)
+            sw = sweep.Sweeper(model, name, n_points=2000)
+            r = sw.run(n_steps=8)
             assert r.max_pen <= sweep.PEN_TOL * r.diag, f"{model_id}: {name} penetrates {r.max_pen:.4f} m"
             assert max(r.max_gap, r.max_gap_ends) <= sweep.GAP_TOL * r.diag, f"{model_id}: {name} comes away"
-
-
-def test_built_through_faom():
-    """Every model went through FAOM: exact segmentation, a first guess FAOM's check rejected,
-    refined joints that pass it and lie on the designed ones."""
-    report = {r["id"]: r for r in json.loads((MODELS / "build_report.json").read_text())["models"]}
-    assert set(report) == {e["id"] for e in _index()}
-    for model_id, r in report.items():
-        assert r["built_with"] == "faom", model_id
-        assert r["segmentation"]["wrong_faces"] == 0, model_id
-        first = r["rounds"][0]
-        assert not any(c["passes"] for c in first["guess_check"].values()), f"{model_id}: the guess passed"
-        assert all(c["passes"] for c in r["final"]["check"].values()), model_id
-        for e in r["final"]["error"]:
-            assert e["axis_deg"] < 0.5 and e["offset_m"] < 0.001, (model_id, e)
+            o, a = _guess(*model.joint_axis_line(name), model.joints[name].type == "revolute")
+            assert not passes(sw.run(origin=o, axis=a, n_steps=8)), f"{model_id}: {name}: the guess passes"
 
 
 def test_model_metadata(models):

@@ -58,8 +58,11 @@ def test_bad_urdf(tmp_path: Path, case: str):
         (model / "box.obj").write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\n")
         urdf.write_text(_urdf("box.obj"))
     proc = run_cli("inspect", str(urdf))
+    # the line names the faulty file by its full path (the mesh where the mesh is bad), then the fault
+    culprit = model / ("box.obj" if case in ("nan", "nofaces") else "model.urdf")
     _assert_one_line_error(proc, expect)
-    assert str(model.name) in proc.stderr or "model" in proc.stderr
+    line = next(x for x in proc.stderr.splitlines() if x.startswith("reart-data: error:"))
+    assert line.startswith(f"reart-data: error: {culprit}: "), line
 
 
 def test_bad_depth_images(tmp_path: Path, real_data: Path):

@@ -64,20 +64,21 @@ VIEWS = [("ucn_tabletop/000002", 90, 0), ("ucn_tabletop/000002", 110, 0), ("ucn_
 @pytest.mark.parametrize(("name", "down", "roll"), VIEWS)
 def test_any_viewing_angle_finds_the_transformed_desk(original, name: str, down: float, roll: float) -> None:
     """No up is given: it is estimated from the planes, whatever the look and the roll. Measured
-    (ALGORITHM_VERSION 3): normal within 0.89 deg and offset within 0.38 cm of the truth."""
+    (ALGORITHM_VERSION 3) worst: normal 0.89 deg (ycbv 000005 rolled 180) and offset 0.38 cm
+    (ycbv 000005 150 deg down) from the truth; with the up given 0.89 deg, tilt 0.89 deg."""
     frame, d0 = original(name)
     T_cam_vcam = look_at_desk(d0.T_cam_desk, down, roll, 0.6)
     view = reproject(frame, T_cam_vcam, name=f"{name}_down{down}_roll{roll}")
     n_true, d_true = plane_in(invert(T_cam_vcam), d0.normal, d0.offset)
     desk = find_desk(view)
     angle, dd = _agree(desk, n_true, d_true)
-    assert angle < 1.5 and dd < 0.006, f"{view.name}: {angle:.2f} deg, {100 * dd:.2f} cm"
+    assert angle < 1.0 and dd < 0.0045, f"{view.name}: {angle:.2f} deg, {100 * dd:.2f} cm"
     assert desk.up_source == "planes" and desk.confidence >= 0.5
     # The same view with its up given (an IMU, a calibrated rig): the same desk, judged against it.
     view.up = n_true
     known = find_desk(view)
-    assert known.up_source == "frame" and _agree(known, n_true, d_true)[0] < 1.5
-    assert known.tilt_deg < 1.5
+    assert known.up_source == "frame" and _agree(known, n_true, d_true)[0] < 1.0
+    assert known.tilt_deg < 1.0
 
 
 @pytest.mark.real
@@ -90,7 +91,7 @@ def test_a_hint_defines_up_where_none_is_known(original) -> None:
     n_true, d_true = plane_in(invert(T), d0.normal, d0.offset)
     uv = view.intrinsics.project(-n_true * d_true)          # the pixel straight below the camera
     desk = find_desk(view, hint_pixel=(float(uv[0]), float(uv[1])))
-    assert desk.rule == "hint pixel" and _agree(desk, n_true, d_true)[0] < 1.5
+    assert desk.rule == "hint pixel" and _agree(desk, n_true, d_true)[0] < 0.4  # measured 0.32 deg
     view.up = np.array([0.0, -1.0, 0.0])
     with pytest.raises(NoDeskError, match="hint pixel is not horizontal"):
         find_desk(view, hint_pixel=(float(uv[0]), float(uv[1])))
@@ -112,7 +113,8 @@ def test_a_noisy_border_strip_neither_wins_nor_vetoes(original, name: str, gap: 
     planted = plant_plane(frame, mask, d0.normal, d0.offset - gap, noise_m=0.02, name=f"{name}_strip")
     desk = find_desk(planted)
     angle, dd = _agree(desk, d0.normal, d0.offset)
-    assert angle < 0.5 and dd < 0.005, f"{name}: {angle:.2f} deg, {100 * dd:.2f} cm"
+    # measured worst 0.036 deg and 0.16 cm from the desk of the untouched frame
+    assert angle < 0.05 and dd < 0.002, f"{name}: {angle:.3f} deg, {100 * dd:.2f} cm"
     # The planted plane, however RANSAC fitted it: on its height, or mostly along the border.
     strip = [c for c in desk.candidates if abs(c["offset"] - (d0.offset - gap)) < 0.05 or c["border"] > 0.4]
     assert strip and all(c["verdict"].startswith("not credible") for c in strip), strip
@@ -136,7 +138,7 @@ def test_a_surface_above_the_desk_does_not_make_it_the_floor(original, box) -> N
     planted = plant_plane(frame, mask, d0.normal, d0.offset - 0.38, noise_m=0.002, name="TUM_shelf")
     desk = find_desk(planted)
     angle, dd = _agree(desk, d0.normal, d0.offset)
-    assert angle < 0.5 and dd < 0.005, f"{angle:.2f} deg, {100 * dd:.2f} cm"
+    assert angle < 0.03 and dd < 0.001, f"{angle:.3f} deg, {100 * dd:.2f} cm"  # measured 0.018 deg, 0.07 cm
     shelf = [c for c in desk.candidates if abs(c["offset"] - (d0.offset - 0.38)) < 0.02]
     assert shelf and shelf[0]["verdict"] == "candidate"          # credible, level: only smaller
     floor = [c for c in desk.candidates if c["verdict"].startswith("floor")]
@@ -158,11 +160,12 @@ def test_a_desk_nearer_than_20_cm_is_refused_with_the_likely_cause(original) -> 
 @pytest.mark.real
 def test_seven_scenes_desks_agree_in_the_world(real_data: Path) -> None:
     """Every 12th frame of the kitchen sequence (8 of 95): each desk, mapped to the world by the
-    frame's camera-to-world pose, agrees with every other within 3 deg and 1.5 cm (the two planes'
+    frame's camera-to-world pose, agrees with every other within 2 deg and 0.9 cm (the two planes'
     distance halfway between the desk origins) and with the others' consensus (median normal;
-    median height of their origins along it), or the frame is refused. Measured on all 95
-    (ALGORITHM_VERSION 3, ``python bench/desks.py``): 95 found; pairwise worst 2.86 deg and
-    1.28 cm; against the consensus worst 1.96 deg and 0.92 cm."""
+    median height of their origins along it) within 1.5 deg and 0.5 cm, or the frame is refused.
+    Measured on these 8 (ALGORITHM_VERSION 3): pairwise worst 1.78 deg and 0.79 cm, against the
+    consensus 1.36 deg and 0.45 cm. On all 95 (``python bench/desks.py``): 95 found; pairwise
+    worst 2.86 deg and 1.28 cm; against the consensus worst 1.96 deg and 0.92 cm."""
     paths = list_frames(real_data / "sequences" / "sevenscenes_redkitchen", "7scenes")
     assert len(paths) == 95
     normals, origins, refused = [], [], []
@@ -181,14 +184,14 @@ def test_seven_scenes_desks_agree_in_the_world(real_data: Path) -> None:
     angle = np.degrees(np.arccos(np.clip(N @ N.T, -1.0, 1.0)))
     mid = (O[:, None, :] + O[None, :, :]) / 2
     h = np.einsum("jk,ijk->ij", N, mid) - np.einsum("jk,jk->j", N, O)[None, :]   # above plane j
-    assert angle.max() <= 3.0 and np.abs(h - h.T).max() <= 0.015, (angle.max(), np.abs(h - h.T).max())
+    assert angle.max() <= 2.0 and np.abs(h - h.T).max() <= 0.009, (angle.max(), np.abs(h - h.T).max())
     for i in range(len(N)):
         others = np.delete(np.arange(len(N)), i)
         m = np.median(N[others], axis=0)
         m /= np.linalg.norm(m)
         a = np.degrees(np.arccos(np.clip(N[i] @ m, -1.0, 1.0)))
         height = O[i] @ m - np.median(O[others] @ m)
-        assert a <= 3.0 and abs(height) <= 0.015, (i, a, height)
+        assert a <= 1.5 and abs(height) <= 0.005, (i, a, height)
 
 
 # ------------------------------------------------------------------- overrides reach the job

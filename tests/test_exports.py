@@ -59,7 +59,7 @@ def test_rle_round_trip_and_counts():
 
 @pytest.mark.filterwarnings("ignore::DeprecationWarning")  # pycocotools' own numpy-2 notice
 def test_rle_is_byte_identical_to_pycocotools():
-    mask_api = pytest.importorskip("pycocotools.mask")
+    from pycocotools import mask as mask_api
     for mask in _masks():
         ref = mask_api.encode(np.asfortranarray(mask.astype(np.uint8)))
         ours = rle_encode(mask)
@@ -139,7 +139,7 @@ def test_coco_export_masks_boxes_categories(dataset, samples, tmp_path, library_
     assert len(parts_doc["annotations"]) == sum(
         p["pixels_visible"] > 0 for s in samples for i in s.instances for p in i["parts"])
     # pycocotools' own COCO API reads the file and rebuilds the same masks.
-    coco_api = pytest.importorskip("pycocotools.coco")
+    from pycocotools import coco as coco_api
     api = coco_api.COCO(str(out / "annotations" / "instances.json"))
     for a in api.loadAnns(api.getAnnIds()):
         s = samples[a["image_id"] - 1]
@@ -266,7 +266,7 @@ def test_cli_export(dataset, tmp_path, capsys):
 @pytest.mark.filterwarnings("ignore::DeprecationWarning")
 def test_coco_disjoint_subsets_share_category_ids(dataset, samples, tmp_path):
     """A train and a val export made apart (disjoint samples, different categories present)."""
-    coco_api = pytest.importorskip("pycocotools.coco")
+    from pycocotools import coco as coco_api
     assert {i["category"] for i in samples[0].instances} == {i["category"] for i in samples[1].instances}
     docs = []
     for i, name in enumerate(("train", "val")):
@@ -299,8 +299,8 @@ def test_coco_disjoint_subsets_share_category_ids(dataset, samples, tmp_path):
 
 @pytest.mark.filterwarnings("ignore::DeprecationWarning")
 def test_coco_polygons_and_amodal_masks(dataset, samples, tmp_path):
-    coco_api = pytest.importorskip("pycocotools.coco")
-    mask_api = pytest.importorskip("pycocotools.mask")
+    from pycocotools import coco as coco_api
+    from pycocotools import mask as mask_api
     out = tmp_path / "poly"
     export_coco(dataset, out, polygons=True)
     api = coco_api.COCO(str(out / "annotations" / "instances.json"))

@@ -83,12 +83,13 @@ def test_stapler_through_the_cli(stapler, capsys, monkeypatch):
     capsys.readouterr()
     assert step()[0] == 0   # segment
     out = capsys.readouterr().out
-    # exact face splitting: the parts' areas add up to the scan's (the printed relative difference)
-    assert float(re.search(r"difference ([0-9.e+-]+)\)", out).group(1)) < 1e-9, out
+    # exact face splitting: the parts' areas add up to the scan's (the printed relative difference;
+    # measured 1.7e-16, rounding only; dropping the cut's sliver pieces under 1e-8 m^2 shows as 4.7e-05)
+    assert float(re.search(r"difference ([0-9.e+-]+)\)", out).group(1)) < 1e-12, out
     p = Project.load(m)
     seg = p.segmentation()
     areas = seg.areas()
-    assert abs(sum(areas.values()) - p.scan_mesh().area) < 1e-9 * p.scan_mesh().area
+    assert abs(sum(areas.values()) - p.scan_mesh().area) < 1e-12 * p.scan_mesh().area
     parts = seg.part_meshes()
     assert parts["link1"].vertices[:, 2].mean() > parts["base_link"].vertices[:, 2].mean()
     assert 0.3 < areas["link1"] / sum(areas.values()) < 0.7

@@ -40,12 +40,25 @@ def _shard_bytes(out: Path) -> dict[str, bytes]:
         "manifest.json": (out / "manifest.json").read_bytes()}
 
 
+@pytest.fixture(scope="module", autouse=True)
+def job_cache(tmp_path_factory):
+    """This module's own empty REART_CACHE_DIR: the reference job decomposes and analyses cold,
+    whatever other modules of the session put in theirs; the later jobs here read what it wrote
+    (tests/test_cache.py shows that a cold and a warm cache give the same bytes)."""
+    path = tmp_path_factory.mktemp("job-cache")
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setenv("REART_CACHE_DIR", str(path))
+        yield path
+
+
 @pytest.fixture(scope="module")
-def reference(real_data, tmp_path_factory):
+def reference(real_data, tmp_path_factory, job_cache):
     tmp = tmp_path_factory.mktemp("job")
     cfg = load_config(_config(tmp, real_data))
     out = tmp / "one_worker"
+    assert not any(job_cache.iterdir())
     summary = generate(cfg, out, workers=1, progress=False)
+    assert any((job_cache / "collision").iterdir()), "the reference job decomposed nothing"
     return cfg, out, summary
 
 
@@ -115,7 +128,6 @@ def test_output_folder_of_another_job_is_refused(reference, real_data, tmp_path)
 
 
 def test_ray_executor_gives_the_same_bytes(reference, tmp_path):
-    pytest.importorskip("ray")
     cfg, out, _ = reference
     out4 = tmp_path / "ray"
     generate(cfg, out4, workers=2, progress=False, executor="ray")

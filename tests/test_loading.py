@@ -46,7 +46,7 @@ def _snippet() -> str:
 
 
 def test_documented_webdataset_snippet_gives_iter_samples_bit_for_bit(shards_ds):
-    pytest.importorskip("webdataset")
+    import webdataset  # noqa: F401  (a dev dependency: a missing one fails, never skips)
     code = _snippet().replace('DATASET = "out/demo"', f'DATASET = "{shards_ds}"')
     scope: dict = {}
     exec(compile(code, str(DOC), "exec"), scope)  # the snippet as a user runs it
@@ -99,7 +99,7 @@ def test_rank_indices_cover_every_sample_once():
 
 
 def test_two_ranks_two_workers_read_every_image_once(shards_ds):
-    torch = pytest.importorskip("torch")
+    import torch
     ds = ShardImages(shards_ds)
     seen = []
     for rank in range(2):
@@ -115,7 +115,8 @@ def test_two_ranks_two_workers_read_every_image_once(shards_ds):
 
 @pytest.mark.parametrize("shard_level", [True, False])
 def test_shard_instances_two_ranks_two_workers_read_every_instance_once(shards_ds, shard_level):
-    torch = pytest.importorskip("torch")
+    import torch
+
     from reart_data.shards import shard_paths
     from reartnocs.data import CropParams, ShardInstances
 

@@ -90,21 +90,51 @@ def test_part_nocs_of_rest_vertices(models, name):
                                    atol=1e-12)
 
 
+def _yourdfpy_link_vertices(urdf, cfg: dict[str, float]) -> dict[str, np.ndarray]:
+    """Link -> its visual vertices in the root frame at ``cfg``, as yourdfpy loads and poses them
+    (its own mesh loading, visual origins and forward kinematics): an oracle independent of ours."""
+    urdf.update_cfg(cfg)
+    graph, out = urdf.scene.graph, {}
+    for node in graph.nodes_geometry:
+        T, geom = graph.get(node)
+        link = graph.transforms.parents[node]
+        out.setdefault(link, []).append(apply(T, urdf.scene.geometry[geom].vertices))
+    return {k: np.concatenate(v) for k, v in out.items()}
+
+
 @pytest.mark.real
-def test_part_nocs_does_not_move_with_the_joint(models):
-    """A part's NOCS label is that of its rest pose: posing the link and mapping back gives it again."""
-    model = models["table_drawers_32052"]
-    q = {j: model.joints[j].upper for j in model.movable_joints}
+@pytest.mark.parametrize("name", ["table_drawers_32052", "storagefurniture_46236", "refrigerator_11846"])
+def test_part_nocs_labels_of_a_posed_model_match_yourdfpy(models, real_data, name):
+    """The labels of points observed on a posed model (every joint at its upper limit), mapped the
+    way the renderer does (``T_nocs_link @ inv(link_poses(q))``), against the definition computed
+    here from yourdfpy's vertices: NOCS of the rest pose (rest = 0 clipped into the limits), the
+    part's tight box at rest, so a pulled drawer keeps its label; NAOCS of the object at rest."""
+    import yourdfpy
+
+    model = models[name]
+    urdf = yourdfpy.URDF.load(str(real_data / "articulated" / name / "mobility.urdf"))
+    joints = {j.name: j for j in urdf.robot.joints}
+    rest_cfg = {n: float(np.clip(0.0, joints[n].limit.lower, joints[n].limit.upper))
+                if joints[n].type != "continuous" else 0.0 for n in urdf.actuated_joint_names}
+    q = {n: joints[n].limit.upper for n in urdf.actuated_joint_names}
+    rest = _yourdfpy_link_vertices(urdf, rest_cfg)
+    observed = _yourdfpy_link_vertices(urdf, q)
+    assert set(rest) == set(model.parts)
     poses = model.link_poses(q)
+    everything = np.concatenate(list(rest.values()))
+    lo_all, hi_all = everything.min(0), everything.max(0)
     for link in model.parts:
-        v_link = model.links[link].vertices
-        observed = apply(poses[link], v_link)  # where the points are at q
-        back = apply(np.linalg.inv(poses[link]), observed)
-        np.testing.assert_allclose(apply(model.T_nocs_link(link), back),
-                                   apply(model.T_nocs_link(link), v_link), atol=1e-12)
-    # a drawer pulled out changes the object's box, but not the NAOCS (defined at rest)
-    moved_box = NocsNorm.from_points(model.mesh_at(q).vertices)
-    assert moved_box.scale > model.object_norm.scale
+        np.testing.assert_allclose(poses[link], urdf.get_transform(link, urdf.base_link), atol=1e-12)
+        lo, hi = rest[link].min(0), rest[link].max(0)
+        truth = (rest[link] - (lo + hi) / 2) / np.linalg.norm(hi - lo) + 0.5  # the definition
+        label = apply(model.T_nocs_link(link) @ np.linalg.inv(poses[link]), observed[link])
+        np.testing.assert_allclose(label, truth, atol=1e-9, err_msg=f"{name} {link}")
+        naocs = (rest[link] - (lo_all + hi_all) / 2) / np.linalg.norm(hi_all - lo_all) + 0.5
+        label = apply(model.T_naocs_link(link) @ np.linalg.inv(poses[link]), observed[link])
+        np.testing.assert_allclose(label, naocs, atol=1e-9, err_msg=f"{name} {link} (NAOCS)")
+    # the joints moved the parts: the posed object's box is not the one the labels are defined on
+    moved = np.concatenate(list(observed.values()))
+    assert np.linalg.norm(np.ptp(moved, axis=0)) > 1.05 * np.linalg.norm(hi_all - lo_all)
 
 
 @pytest.mark.real

@@ -13,29 +13,17 @@ import trimesh
 from scipy.spatial import ConvexHull
 from shapely.geometry import Polygon
 
+from reart_data.collision import DecompositionParams, convex_pieces, merged_mesh
 from reart_data.model import ArticulatedModel, Joint, Link
 from reart_data.rgbd import list_frames, load_frame
 from reart_data.transforms import apply, axis_angle, make_T
-from samert.collision import (
-    DecompositionParams,
-    MeshProbe,
-    box_penetration,
-    convex_pieces,
-    merged_mesh,
-    penetration_depth,
-    surface_points,
-)
+from samert.collision import MeshProbe, box_penetration, penetration_depth, surface_points
 from samert.desk import Desk, find_desk
 from samert.library import ModelEntry, load_library
 from samert.obstacles import Obstacle
 from samert.physics import PhysicsWorld, physics_urdf, piece_inertia
-from samert.placement import (
-    PlacementError,
-    PlacementParams,
-    ScenePlacer,
-    check_scene,
-    prepare_model,
-)
+from samert.placement import PlacementError, PlacementParams, ScenePlacer, prepare_model
+from samert.plausibility import check_scene
 from samert.scene import PlacedInstance, Scene
 
 FAST = DecompositionParams.fast()

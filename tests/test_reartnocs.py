@@ -11,6 +11,7 @@ import logging
 
 import numpy as np
 import pytest
+import torch
 
 from reartnocs.data import CropParams, eval_instances
 from reartnocs.pose import (
@@ -24,8 +25,6 @@ from reartnocs.pose import (
     refine_kinematic,
     umeyama,
 )
-
-torch = pytest.importorskip("torch")
 
 log = logging.getLogger(__name__)
 

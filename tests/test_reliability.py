@@ -167,7 +167,7 @@ def test_item2_workers_die_with_their_parent(real_data, tmp_path):
 
 
 def test_item2_ray_processes_die_with_the_driver(real_data, tmp_path):
-    pytest.importorskip("ray")
+    import ray  # noqa: F401  (the ray extra: a missing one fails, never skips)
     path = _config(tmp_path, real_data, images=8)
     out = tmp_path / "ray_orphans"
     before = {int(p) for p in os.listdir("/proc") if p.isdigit()}

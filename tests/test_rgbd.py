@@ -288,8 +288,15 @@ def test_bad_files_name_the_path(tmp_path: Path) -> None:
     with pytest.raises(InputError, match="single-channel") as e:
         image_io.load_depth_png(tmp_path / "rgb.png", 0.001)
     assert "rgb.png" in str(e.value)
-    image_io.save_label_png(tmp_path / "ids8.png", np.zeros((4, 4), np.uint8))  # stored 16-bit
-    cv2.imwrite(str(tmp_path / "grey8.png"), np.zeros((4, 4), np.uint8))
+    ids8 = np.arange(16, dtype=np.uint8).reshape(4, 4) * 17  # 0..255: a uint8 id map is stored 16-bit
+    image_io.save_label_png(tmp_path / "ids8.png", ids8)
+    on_disk = cv2.imread(str(tmp_path / "ids8.png"), cv2.IMREAD_UNCHANGED)
+    assert on_disk.dtype == np.uint16 and (tmp_path / "ids8.png").read_bytes()[24] == 16  # IHDR bit depth
+    back = image_io.load_label_png(tmp_path / "ids8.png")
+    assert back.dtype == np.uint16
+    np.testing.assert_array_equal(back, ids8)
+    cv2.imwrite(str(tmp_path / "grey8.png"), ids8)  # an 8-bit id map from elsewhere reads the same
+    np.testing.assert_array_equal(image_io.load_label_png(tmp_path / "grey8.png"), ids8)
     with pytest.raises(InputError, match="16-bit"):
         image_io.load_depth_png(tmp_path / "grey8.png", 0.001)
     with pytest.raises(InputError, match="uint8"):

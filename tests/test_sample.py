@@ -6,6 +6,7 @@ import json
 import tarfile
 
 import numpy as np
+import pybullet as pb
 import pytest
 
 from reart_data.labels import scale_T
@@ -30,16 +31,54 @@ def stapler(real_data):
     return str(real_data / "articulated" / "stapler_103299" / "mobility.urdf")
 
 
+def _T_pb(pos, orn) -> np.ndarray:
+    T = np.eye(4)
+    T[:3, :3] = np.reshape(pb.getMatrixFromQuaternion(orn), (3, 3))
+    T[:3, 3] = pos
+    return T
+
+
+def pybullet_link_poses(urdf: str, q: dict[str, float]) -> dict[str, np.ndarray]:
+    """``T_model_link`` of every link at joint states ``q``, as pybullet reads the URDF and poses
+    it (its own parser and forward kinematics: the physics engine the jobs take poses from)."""
+    cid = pb.connect(pb.DIRECT)
+    try:
+        body = pb.loadURDF(urdf, useFixedBase=True, flags=pb.URDF_IGNORE_COLLISION_SHAPES, physicsClientId=cid)
+        names = {}
+        for i in range(pb.getNumJoints(body, physicsClientId=cid)):
+            info = pb.getJointInfo(body, i, physicsClientId=cid)
+            names[i] = info[12].decode()
+            joint = info[1].decode()
+            if joint in q:
+                pb.resetJointState(body, i, q.pop(joint), physicsClientId=cid)
+        assert not q, f"pybullet has no joints {sorted(q)}"
+        # the base's URDF frame: pybullet reports its inertial frame
+        T_world_com = _T_pb(*pb.getBasePositionAndOrientation(body, physicsClientId=cid))
+        T_base_com = _T_pb(*pb.getDynamicsInfo(body, -1, physicsClientId=cid)[3:5])
+        T_world_base = T_world_com @ np.linalg.inv(T_base_com)
+        poses = {pb.getBodyInfo(body, physicsClientId=cid)[0].decode(): np.eye(4)}
+        for i, name in names.items():
+            st = pb.getLinkState(body, i, computeForwardKinematics=1, physicsClientId=cid)
+            poses[name] = np.linalg.inv(T_world_base) @ _T_pb(st[4], st[5])  # URDF link frame
+        return poses
+    finally:
+        pb.disconnect(cid)
+
+
 def place(maker: SampleMaker, urdf: str, desk, xy, yaw: float, size_m: float, q: dict,
           iid: int) -> PlacedInstance:
-    """A model standing on the desk at desk coordinates ``xy`` (no physics: for label tests)."""
+    """A model standing on the desk at desk coordinates ``xy`` (no physics: for label tests). The
+    link poses come from pybullet, not from our forward kinematics, so that the joint labels
+    (ours) are judged against an independent reading of the URDF, as in a job."""
     model = maker.model(urdf)
     q = model.clip_state(q)
     lo, hi = model.mesh_at(q).bounds
     scale = size_m / float(np.linalg.norm(hi - lo))
     T_desk_model = make_T(axis_angle([0, 0, 1], yaw), [xy[0], xy[1], -lo[2] * scale])
     T_cam_model = desk.T_cam_desk @ T_desk_model
-    poses = model.link_poses(q)
+    assert all(model.joints[n].mimic is None for n in model.joints), "pybullet does not follow mimic joints"
+    poses = pybullet_link_poses(urdf, dict(q))
+    assert set(poses) == set(model.links)
     return PlacedInstance(iid, model.name, urdf, "stapler", scale, q, T_cam_model,
                           {n: T_cam_model @ scale_T(T, scale) for n, T in poses.items()})
 
@@ -74,6 +113,8 @@ def test_samples_validate_and_a_corrupted_label_fails(background, stapler, tmp_p
     assert report.ok, report.failures
     assert n > 1000 and med < 1.0 and p99 < 3.0, (med, p99, n)
     assert len(report.joint_errors) == 3 * len(maker.model(stapler).joints)
+    # our joint labels against pybullet's link poses: worst measured 0 mm / 2.3e-5 deg (pybullet's
+    # float rounding), inside validate's 0.05 mm / 0.01 deg
 
     # Corrupt one label: a part's NOCS pose moved by 5 mm. validate must fail and say where.
     bad = tmp_path / "bad"
