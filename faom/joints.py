@@ -1,5 +1,9 @@
 """Joint proposals from geometry: hinge lines, knuckle (pin) axes and slide axes.
 
+Why one module of ~620 lines: each proposal (hinge from contact, knuckle pin, slide, continuous
+axis from a surface of revolution) with the geometric fits it needs; they share the helpers at the
+top.
+
 All functions work on part meshes in the canonical frame at rest and return lines
 ``(origin, unit axis)`` in that frame.
 

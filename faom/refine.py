@@ -1,5 +1,9 @@
 """Refining a joint: move its axis line (and tighten its limits) to fit the geometry.
 
+Why one module of ~690 lines: the guarded search, its candidate lines, the ambiguity probes and the
+local fit of each joint type, kept together so that the guard and everything it chooses between are
+read in one place.
+
 **Guarded search** (:func:`refine_joint`): the current line and candidates near it (where the
 child is; :func:`candidate_lines`: the contact region's straight runs, the child's and parent's box
 edges and the lines through the child's box centre, the child's axis of rotational symmetry, the

@@ -1,5 +1,9 @@
 """Category templates: canonical frame, rest state, part order and semantic names per category.
 
+Why one module of ~600 lines: the built-in category table (one ``_add(Template(...))`` per
+category, about 120 lines of data) stays beside the Template class and the user-template reader, so
+that one file says what a category is. Move the table out if it grows.
+
 A :class:`Template` says, for one category, how a model of it must look when it is exported:
 
 - the *canonical frame* (where the origin is, which way is up and which way is front), proposed

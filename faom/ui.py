@@ -1,5 +1,9 @@
 """``faom ui MODEL_DIR``: the annotator's tool in the browser, over the same project and library.
 
+Why one module of ~640 lines: one class, :class:`App`, whose methods lay out the page's panels and
+wire their callbacks (viser binds widgets to closures); every decision and file edit is in
+:mod:`faom.ui_state`.
+
 A local web page served by `viser <https://viser.studio>`_ (its browser client ships in the
 wheel: no JavaScript build). Everything the page does is an edit of ``faom.yaml`` that the CLI
 could make, through :class:`faom.ui_state.Session` (the same library calls as ``faom segment``,

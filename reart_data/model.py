@@ -1,5 +1,8 @@
 """Articulated models: links with visual meshes, joints, forward kinematics, parts and NOCS.
 
+Why one module of ~530 lines: the model's types, forward kinematics, parts and NOCS, and its URDF
+reader with the structure checks that give each bad file its one-line error.
+
 Frames. The *model frame* is the frame of the URDF's root link; ``T_model_link`` places a link's
 frame in it. A link's visual meshes are stored in the LINK frame (URDF visual origins and mesh
 scales already applied). A joint's frame is fixed to its parent: ``T_parent_joint`` is the URDF

@@ -1,6 +1,11 @@
 """The RGB-D instance detector of ReArtNOCS (the paper's RetinaNet on colour and depth), trained from
 scratch on our shards on the CPU.
 
+Why one module of ~650 lines: the detector's config, input channels, network, loss, training loop
+and inference; the box operations are in :mod:`reartnocs.boxes` and the image-to-pose glue in
+:mod:`reartnocs.detector_pipeline`. Next clean-up: share the training loop and checkpointing with
+:mod:`reartnocs.train` (``duplicates`` lists the repeated runs) and the module shrinks below 500.
+
 Input (:func:`prepare_image`): the frame resized (one scale factor for both axes) to
 ``model.image_width`` pixels wide, as channels ``model.inputs`` of:
 

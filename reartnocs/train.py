@@ -1,5 +1,8 @@
 """Training and evaluation of ReArtNOCS on the CPU (or a GPU when torch has one and the config asks).
 
+Why one module of ~570 lines: config, checkpoints, the training loop and evaluation of the pose
+network, which all read the same :class:`Config`.
+
 Config (YAML, ``docs/reartnocs.md`` has a commented example; unknown keys are refused):
 
 .. code-block:: yaml
