@@ -134,8 +134,8 @@ def load_json_object(path: str | Path) -> dict:
 
 
 def load_yaml(path: str | Path):
-    """The YAML document in ``path`` (``yaml.safe_load``); a syntax error is an
-    :class:`~reart_data.errors.InputError` naming the file, line and column."""
+    """The YAML document in ``path`` (``yaml.safe_load``); an unreadable file or a syntax error is an
+    :class:`~reart_data.errors.InputError` naming the file (and the line and column)."""
     import yaml
 
     from .errors import InputError
@@ -143,6 +143,8 @@ def load_yaml(path: str | Path):
     path = Path(path)
     try:
         return yaml.safe_load(path.read_text())
+    except OSError as err:
+        raise InputError(f"cannot read ({err.strerror or err})", path) from None
     except yaml.YAMLError as err:
         mark = getattr(err, "problem_mark", None)
         at = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""

@@ -58,7 +58,7 @@ import yaml
 from torch import nn
 
 from reart_data.errors import InputError
-from reart_data.io import atomic_write_text
+from reart_data.io import atomic_write_text, load_yaml
 
 from .boxes import batched_nms, box_iou, clip_boxes, decode, encode, make_anchors
 from .data import dataset_shards
@@ -137,13 +137,7 @@ def load_detector_config(path: str | Path) -> DetConfig:
     from .train import _build
 
     path = Path(path)
-    try:
-        data = yaml.safe_load(path.read_text()) or {}
-    except OSError as e:
-        raise InputError(f"cannot read config ({e.strerror or e})", path) from None
-    except yaml.YAMLError as e:
-        raise InputError(f"not valid YAML ({str(e).splitlines()[0]})", path) from None
-    cfg = _build(DetConfig, data, "", path)
+    cfg = _build(DetConfig, load_yaml(path) or {}, "", path)
     check_detector_config(cfg, path)
     return cfg
 

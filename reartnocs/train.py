@@ -41,7 +41,7 @@ from torch.utils.data import DataLoader
 
 from reart_data.errors import InputError
 from reart_data.evaluate import EvalSettings, evaluate, save_predictions
-from reart_data.io import atomic_path, atomic_write_text
+from reart_data.io import atomic_path, atomic_write_text, load_yaml
 from reart_data.labels import round_floats
 
 from .data import (
@@ -163,13 +163,7 @@ def _build(cls, data: dict, where: str, path: Path):
 def load_config(path: str | Path) -> Config:
     """The training config from a YAML file (see the module doc); one-line InputError on problems."""
     path = Path(path)
-    try:
-        data = yaml.safe_load(path.read_text()) or {}
-    except OSError as e:
-        raise InputError(f"cannot read config ({e.strerror or e})", path) from None
-    except yaml.YAMLError as e:
-        raise InputError(f"not valid YAML ({str(e).splitlines()[0]})", path) from None
-    cfg = _build(Config, data, "", path)
+    cfg = _build(Config, load_yaml(path) or {}, "", path)
     if not cfg.data.train:
         raise InputError("'data.train' lists no dataset", path)
     if cfg.model.frame not in INPUT_FRAMES:
