@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
-# Installs the Debian packages reart-data needs (headless GL, open3d's libusb, assimp for FBX),
-# only those that are missing. Safe to run again. Needs root or sudo when something is missing.
+# Installs the Debian packages reart-data needs (headless GL, open3d's libusb, assimp for FBX, chromium for
+# the `faom ui` browser test), only those that are missing. Safe to run again. Needs root or sudo when something is missing.
 set -euo pipefail
 pkgs=(libegl1 libegl-mesa0 libgl1 libgl1-mesa-dri libglx-mesa0 libosmesa6 libusb-1.0-0 libgomp1 assimp-utils chromium)
 missing=()
