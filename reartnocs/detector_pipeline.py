@@ -136,10 +136,10 @@ def evaluate_detected(ckpt: str | Path, detector: str | Path | LoadedDetector, d
     With ``out``: ``predictions_NAME.jsonl``, ``detections_NAME.jsonl`` and ``report.json``.
     ``detector``: a checkpoint, or a loaded detector (anything with ``detect(frames)`` as
     :meth:`~reartnocs.detector.LoadedDetector.detect`, called on the samples in file order)."""
-    from reart_data.evaluate import EvalSettings, evaluate, evaluate_detections, save_predictions
+    from reart_data.evaluate import EvalSettings, evaluate_detections, save_predictions
     from reart_data.io import atomic_write_text
 
-    from .train import _EvalAccumulator
+    from .train import _EvalAccumulator, add_dataset_result
 
     net = load_pose_net(ckpt)
     det = load_detector(detector) if isinstance(detector, str | Path) else detector
@@ -162,14 +162,10 @@ def evaluate_detected(ckpt: str | Path, detector: str | Path | LoadedDetector, d
             _flush(acc, net, queues, refine, batch_size)
         _flush(acc, net, queues, refine, 1)
         settings = EvalSettings(only_predicted=bool(limit))
-        entry: dict = {"simple": acc.summary(), "detection": evaluate_detections(all_dets, folder, settings)}
         if outdir is not None:
-            save_predictions(outdir / f"predictions_{Path(folder).name}.jsonl", acc.preds)
             save_predictions(outdir / f"detections_{Path(folder).name}.jsonl", all_dets)
-        res = evaluate(acc.preds, folder, settings)
-        entry["paper"] = res.to_dict()
-        entry["table"] = res.table()
-        report["datasets"][str(folder)] = entry
+        add_dataset_result(report, folder, acc, settings, outdir,
+                           {"detection": evaluate_detections(all_dets, folder, settings)})
     if outdir is not None:
         atomic_write_text(outdir / "report.json", json.dumps(round_floats(report, 4), indent=1) + "\n")
     return report

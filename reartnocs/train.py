@@ -531,16 +531,24 @@ def evaluate_checkpoint(ckpt: str | Path | None, data: Sequence[str | Path], out
                 batch = []
         if batch:
             acc.add(predict, batch)
-        entry: dict = {"simple": acc.summary()}
-        if outdir is not None:
-            save_predictions(outdir / f"predictions_{Path(folder).name}.jsonl", acc.preds)
-        res = evaluate(acc.preds, folder, EvalSettings(only_predicted=bool(limit)))
-        entry["paper"] = res.to_dict()
-        entry["table"] = res.table()
-        report["datasets"][str(folder)] = entry
+        add_dataset_result(report, folder, acc, EvalSettings(only_predicted=bool(limit)), outdir)
     if outdir is not None:
         atomic_write_text(outdir / "report.json", json.dumps(round_floats(report, 4), indent=1) + "\n")
     return report
+
+
+def add_dataset_result(report: dict, folder, acc: _EvalAccumulator, settings: EvalSettings,
+                       outdir: Path | None, entry: dict | None = None) -> None:
+    """Score one dataset's predictions (``acc``) and put them in ``report["datasets"]``: the simple
+    figures, the paper's table, plus what ``entry`` already holds; writes ``predictions_NAME.jsonl``
+    to ``outdir`` when given."""
+    entry = {"simple": acc.summary(), **(entry or {})}
+    if outdir is not None:
+        save_predictions(outdir / f"predictions_{Path(folder).name}.jsonl", acc.preds)
+    res = evaluate(acc.preds, folder, settings)
+    entry["paper"] = res.to_dict()
+    entry["table"] = res.table()
+    report["datasets"][str(folder)] = entry
 
 
 def summarise(rows: list[dict]) -> dict:
