@@ -15,9 +15,12 @@ For one articulated model (a URDF, e.g. PartNet-Mobility's ``mobility.urdf``):
    extent, in % of the diagonal). Continuous joints are refined and reported, not required.
 
 A required joint that is not recovered is *excused* when ``check`` fails the URDF's own line, and
-*ambiguous* when refine said so (:attr:`faom.refine.LineFit.ambiguous`: check passes another line
-farther than 2 deg / 1 % diag from its answer) and it is right: check passes both the refined line
-and the URDF's. ``python -m faom.recovery [DIR ...]`` prints the table for every model folder
+*not identifiable* when refine said "ambiguous" (:attr:`faom.refine.LineFit.ambiguous`: check
+passes another line farther than 2 deg / 1 % diag from its answer) and check cannot prefer the
+URDF's line: it passes both, and rates refine's line no worse than the URDF's (``rating_after <=
+truth_rating`` + :data:`RATING_RESOLUTION`, 0.25: check's contact resolution, 0.25 % diag, over
+its gap tolerance, 1 %). Where check rates the URDF line better than refine's answer, refine missed it: not
+recovered, whatever refine said. ``python -m faom.recovery [DIR ...]`` prints the table for every model folder
 (seeds 0, 1, 2), and ``python -m faom.recovery --truth`` check's figures of every URDF joint as it is.
 """
 
@@ -38,9 +41,14 @@ from reart_data.transforms import apply, apply_rotation, invert
 from .project import JointSpec, Project
 from .refine import RefineOptions, line_errors, perturb, refine_project
 from .segment import labels_from_part_meshes
+from .sweep import CONTACT_DELTA, GAP_TOL
 from .templates import template_for_partnet
 
 log = logging.getLogger(__name__)
+
+#: check's resolution in rating units: a sample touches within CONTACT_DELTA (0.25 % diag) of the
+#: parent, 0.25 of the gap tolerance; ratings closer than this do not tell two lines apart
+RATING_RESOLUTION = CONTACT_DELTA / GAP_TOL
 
 #: Where a joint cannot be recovered, why (filled from measurements; see docs/faom.md).
 KNOWN_REASONS = {
@@ -75,13 +83,14 @@ class RecoveryRow:
     truth_gap: float = float("nan")
     seed: int = 0
     ambiguous: str = ""                  # refine's own word that check cannot place this joint ("" it can)
+    truth_rating: float = float("nan")   # check's rating of the URDF's own line (<= 1 passes)
 
     @property
-    def honest_ambiguous(self) -> bool:
-        """Not recovered, refine said "ambiguous", and it is: check passes both the refined line and
-        the URDF's, and they are farther apart than the tolerance."""
+    def not_identifiable(self) -> bool:
+        """Not recovered, refine said "ambiguous", and check cannot prefer the URDF's line: it passes
+        both lines and rates refine's no worse than the URDF's (to within RATING_RESOLUTION)."""
         return (self.required and not self.ok and bool(self.ambiguous) and not self.truth_failures
-                and self.rating_after <= 1.0)
+                and self.rating_after <= 1.0 and self.rating_after <= self.truth_rating + RATING_RESOLUTION)
 
     @property
     def excused(self) -> bool:
@@ -96,8 +105,12 @@ class RecoveryRow:
             return "reported"
         if self.excused:
             return "URDF line fails check: " + self.truth_failures + (f" ({self.notes})" if self.notes else "")
-        if self.honest_ambiguous:
-            return "ambiguous (refine says so; check passes the URDF line too): " + self.ambiguous
+        if self.not_identifiable:
+            return (f"not identifiable by check: it rates refine's line {self.rating_after:.2f} and the URDF line "
+                    f"{self.truth_rating:.2f} (both pass); refine says ambiguous: {self.ambiguous}")
+        if self.ambiguous and not self.truth_failures:
+            return (f"NOT recovered: check rates the URDF line {self.truth_rating:.2f}, better than refine's "
+                    f"{self.rating_after:.2f} (refine said ambiguous: {self.ambiguous})")
         return "NOT recovered: " + self.notes
 
 
@@ -213,7 +226,7 @@ def recover_model(urdf: Path, work: Path, seed: int = 0, opt: RefineOptions | No
         rows.append(RecoveryRow(name, r.joint, r.type, g_ang, g_d / diag, ang, dist, ok, required,
                                 note, r.rating_before, r.rating_after,
                                 "; ".join(tc.failures), tc.pen / tsw.diag, tc.gap / tsw.diag, seed,
-                                r.after.ambiguous))
+                                r.after.ambiguous, tc.rating))
     return rows
 
 
@@ -222,13 +235,13 @@ def table(rows: list[RecoveryRow]) -> str:
     gap tol; <= 1 passes) of the guess and of the refined line; ``URDF line`` check's figures of the
     URDF's own joint in % of the diagonal."""
     head = ("| model | joint | type | seed | guess (deg / % diag) | axis err deg | line dist % diag | "
-            "check guess -> refined | URDF line pen / gap % | result |")
+            "check guess -> refined | URDF line pen / gap % (check rating) | result |")
     lines = [head, "|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         dist = "-" if np.isnan(r.dist) else f"{r.dist * 100:.2f}"
         lines.append(f"| {r.model} | {r.joint} | {r.type} | {r.seed} | {r.guess_deg:.1f} / {r.guess_dist * 100:.1f} | "
                      f"{r.axis_deg:.2f} | {dist} | {r.rating_before:.2f} -> {r.rating_after:.2f} | "
-                     f"{r.truth_pen * 100:.2f} / {r.truth_gap * 100:.2f} | {r.result} |")
+                     f"{r.truth_pen * 100:.2f} / {r.truth_gap * 100:.2f} ({r.truth_rating:.2f}) | {r.result} |")
     return "\n".join(lines)
 
 
@@ -273,7 +286,8 @@ def _model_dirs(roots: list[Path], names: list[str] | None) -> list[Path]:
 def main(argv: list[str] | None = None) -> int:
     """``python -m faom.recovery [DIR ...] [--seeds 0,1,2] [--models A,B] [--truth]``: the recovery
     table (exit 1 when a required joint is neither recovered nor excused by its URDF line failing
-    check nor rightly called ambiguous by refine, or when refine returned a line check rates worse
+    check nor not identifiable by check (refine said ambiguous and check rates its line no worse than
+    the URDF's), or when refine returned a line check rates worse
     than its guess); ``--truth``: check's
     table of every URDF joint as it is."""
     import argparse
@@ -285,6 +299,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--seeds", default="0,1,2")
     ap.add_argument("--models", default="", help="comma-separated model folder names (default: all)")
     ap.add_argument("--truth", action="store_true", help="check the URDF joints as they are instead")
+    ap.add_argument("--rows", type=Path, default=None,
+                    help="also append every row to this file as one JSON object a line (to merge runs)")
     args = ap.parse_args(argv)
     logging.basicConfig(level=logging.WARNING)
     dirs = _model_dirs(args.dirs, [m for m in args.models.split(",") if m])
@@ -308,13 +324,19 @@ def main(argv: list[str] | None = None) -> int:
                     continue
                 rows.extend(got)
                 print(table(got).split("\n", 2)[-1], flush=True)
+                if args.rows is not None:
+                    import json
+
+                    with args.rows.open("a") as f:
+                        for r in got:
+                            f.write(json.dumps({**r.__dict__, "result": r.result}, default=float) + "\n")
     print(table(rows))
     worse = [r for r in rows if r.rating_after > r.rating_before + 1e-9]
-    failed = [r for r in rows if r.required and not r.ok and not r.excused and not r.honest_ambiguous]
+    failed = [r for r in rows if r.required and not r.ok and not r.excused and not r.not_identifiable]
     req = [r for r in rows if r.required]
     print(f"required joint runs: {len(req)}; recovered {sum(r.ok for r in req)}; excused (URDF line fails check) "
-          f"{sum(r.excused for r in req)}; ambiguous (refine says so, and check passes the URDF line too) "
-          f"{sum(r.honest_ambiguous for r in req)}; not recovered {len(failed)}")
+          f"{sum(r.excused for r in req)}; not identifiable (refine says ambiguous, and check rates its line no "
+          f"worse than the URDF's, both passing) {sum(r.not_identifiable for r in req)}; not recovered {len(failed)}")
     print(f"refine runs rated worse by check after refine than before: {len(worse)} of {len(rows)}")
     for e in errors:
         print(f"not run: {e}")

@@ -13,8 +13,10 @@ are and after the local fit below, with ``faom check``'s own measures
 (:func:`faom.check.check_line`; over the current line's collision-free range when the limits are
 tightened afterwards); the best (passing first, then a line from the parts' geometry before the
 start left as it was, then the attachment cost for hinges, the rating for slides and continuous
-joints) must not be rated worse than the current line at check's resolution, else the current
-line is *kept* and the notes say why. Where the answer passes check and check also passes a line
+joints) must not be rated worse than the current line at check's resolution, else (revolute and
+continuous joints) the start's snapped direction through the start and through the lines the
+contact normals meet is polished on check's own rating (:func:`_rescue`), and failing that the
+current line is *kept* and the notes say why. Where the answer passes check and check also passes a line
 farther than ``ambiguous_deg`` / ``ambiguous_dist`` from it (one of the search, or a probe), the
 joint is *ambiguous* under check and refine says so (:attr:`LineFit.ambiguous`, the notes).
 
@@ -473,6 +475,91 @@ def _contact_revolution_axis(sw: Sweeper, mesh) -> tuple[np.ndarray, np.ndarray]
     return (o, a) if np.isfinite(o).all() and np.isfinite(a).all() else None
 
 
+def _normals_meeting_line(sw: Sweeper, mesh, axis: np.ndarray) -> np.ndarray | None:
+    """The origin of the line along ``axis`` that the normals of ``mesh`` meet where the child
+    touches the parent at rest, or None: least squares in the plane normal to the axis (each
+    normal line's distance to the point, unnormalised, so that a normal along the axis, a face
+    sliding in its own plane, weighs nothing), Cauchy-reweighted. A part that slides on a surface
+    of revolution about a known direction (a rotating cover on a drum) turns about this line."""
+    import open3d as o3d
+
+    from .sweep import _scene
+
+    pts = sw.points[sw.contact_mask()]
+    if len(pts) < 20 or not len(mesh.faces):
+        return None
+    ans = _scene(mesh).compute_closest_points(o3d.core.Tensor(np.asarray(pts, np.float32)))
+    n = ans["primitive_normals"].numpy().astype(float)
+    p = ans["points"].numpy().astype(float)
+    ok = np.linalg.norm(n, axis=1) > 0.5
+    if ok.sum() < 20:
+        return None
+    a = unit(axis)
+    e1, e2 = _perp_basis(a)
+    P = np.stack([p[ok] @ e1, p[ok] @ e2], axis=1)
+    N = np.stack([n[ok] @ e1, n[ok] @ e2], axis=1)
+    s2 = (N ** 2).sum(axis=1)
+    if (s2 > 0.25).sum() < 20:
+        return None
+    Q = s2[:, None, None] * np.eye(2)[None] - N[:, :, None] * N[:, None, :]
+    w = np.ones(len(P))
+    c = P.mean(axis=0)
+    for _ in range(8):
+        A = np.einsum("i,ijk->jk", w, Q)
+        if abs(np.linalg.det(A)) < 1e-12 * max(1.0, float(np.trace(A))) ** 2:
+            return None
+        c = np.linalg.solve(A, np.einsum("i,ijk,ik->j", w, Q, P))
+        res = np.abs(N[:, 0] * (c - P)[:, 1] - N[:, 1] * (c - P)[:, 0])
+        scale = max(1.4826 * float(np.median(res[s2 > 0.25])), 1e-9 * sw.diag)
+        w = 1.0 / (1.0 + (res / (2.5 * scale)) ** 2)
+    return e1 * c[0] + e2 * c[1] + a * float(pts.mean(axis=0) @ a)
+
+
+def _polish_on_rating(sw: Sweeper, jtype: str, origin, axis, lower: float, upper: float,
+                      opt: RefineOptions, max_evals: int = 40) -> np.ndarray:
+    """The line's origin moved (across the axis, Nelder-Mead) to lower check's own rating."""
+    e1, e2 = _perp_basis(axis)
+    diag = sw.diag
+
+    def f(x):
+        return rate(sw, jtype, origin + (e1 * x[0] + e2 * x[1]) * diag, axis, lower, upper, opt).rating
+
+    res = minimize(f, np.zeros(2), method="Nelder-Mead",
+                   options={"xatol": 5e-4, "fatol": 1e-3, "maxfev": max_evals,
+                            "initial_simplex": np.array([[0.0, 0.0], [0.005, 0.0], [0.0, 0.005]])})
+    return origin + (e1 * res.x[0] + e2 * res.x[1]) * diag
+
+
+def _rescue(sw: Sweeper, jtype: str, origin, axis, lower: float, upper: float, rlo: float, rhi: float,
+            r0, opt: RefineOptions):
+    """Where no line of the search is rated by check at least as well as the start (revolute and
+    continuous joints): the start's direction snapped to the parts' directions (as in the local
+    fit), through the start and through the lines the child's and the parent's contact normals
+    meet (:func:`_normals_meeting_line`, within ``opt.search_dist`` of the start where the child
+    is), each polished on check's own rating; the best one check rates no worse than the start
+    (``(fit, why, rating)``), or None."""
+    child_c, parent_c = axis_candidates(sw.moving_mesh), axis_candidates(sw.parent_mesh)
+    a, _, _ = snap_direction(axis, child_c + parent_c, opt.snap_deg,
+                             preferred=[np.eye(3)[i] for i in range(3)] + shared_directions(child_c, parent_c))
+    pts = sw.moving_mesh.vertices if len(sw.moving_mesh.vertices) else sw.points
+    centre = pts.mean(axis=0)
+    foot = origin + axis * ((centre - origin) @ axis)
+    starts = [(origin, "the start, direction snapped")]
+    for who, mesh in (("child", sw.moving_mesh), ("parent", sw.parent_mesh)):
+        o = _normals_meeting_line(sw, mesh, a)
+        if o is not None and np.linalg.norm(np.cross(foot - o, a)) <= opt.search_dist * sw.diag:
+            starts.append((o, f"the line the {who}'s contact normals meet"))
+    best = None
+    for o, why in starts:
+        o2 = _polish_on_rating(sw, jtype, o, a, rlo, rhi, opt)
+        r = rate(sw, jtype, o2, a, rlo, rhi, opt, n_steps=24)
+        log.debug("rescue from %s: rating %.3f", why, r.rating)
+        if r.rating <= r0.rating + 1e-9 and (best is None or r.rating < best[2].rating):
+            best = (LineFit(o2, a, lower, upper, notes=[f"{why}, polished on check's rating"]),
+                    f"{why} (polished on check's rating; no line of the search was rated as well as the start)", r)
+    return best
+
+
 def _box_centre_lines(mesh) -> list[tuple[np.ndarray, np.ndarray]]:
     """The lines through the centre of a mesh's axis-aligned and oriented boxes along their axes."""
     import trimesh
@@ -545,6 +632,8 @@ def refine_joint(sw: Sweeper, jtype: str, origin, axis, lower: float, upper: flo
         if r1.rating <= r0.rating + 1e-9:
             chosen = (f, why, r1)
             break
+    if chosen is None and opt.search and jtype in ("revolute", "continuous"):
+        chosen = _rescue(sw, jtype, origin, axis, lower, upper, rlo, rhi, r0, opt)
     if chosen is None:
         _, f, why, r1 = scored[0]
         r1 = rate(sw, jtype, f.origin, f.axis, rlo, rhi, opt, n_steps=24)

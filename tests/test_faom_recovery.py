@@ -9,21 +9,26 @@ off, refined, compared with the URDF), on a subset that covers each way it faile
 - four hinges on one body (box_100676's flaps);
 - a guess tilted 9.7 deg whose candidates were all filtered out by their distance at the child's
   ends (refrigerator_11178 seed 1: 2.9 % diag off before, rated 6.41 by check);
-- joints check cannot place (refine must say "ambiguous", and be right: check passes the URDF's
-  line too, and the two lines are farther apart than the criteria): a door that is one quad
-  (door_8877), a rocker switch turning 0.31 rad (switch_100952) and a pot lid lifted off
-  (kitchen_pot_100015, prismatic);
+- joints whose URDF line is not identifiable by check (``NOT_IDENTIFIABLE``: refine must say
+  "ambiguous", check must pass both lines and rate refine's no worse than the URDF's): a door
+  that is one quad (door_8877), a rocker switch turning 0.31 rad (switch_100952) and a pot lid
+  lifted off (kitchen_pot_100015, prismatic);
+- a cover turning on a drum about the drum's axis, far from any edge (coffee_machine_102145 seed
+  1): refine kept its guess before (no line of the search rated as well); the rescue brings it in;
 - URDF axes the parts cannot turn about (stapler_103299, microwave_7128, oven_7138,
   refrigerator_11846): check on the URDF's own line fails, with the figures of ``EXCUSED``;
 - a real scan's cap turning about its symmetry axis (black_marker, split across its axis):
   check fails a drifting axis, refine keeps the right one and brings a drifted one back.
 
 The criteria are this file's own (``MAX_AXIS_DEG``, ``MAX_LINE_DIAG``, ``EXCUSED``,
-``AMBIGUOUS``): every revolute and prismatic joint within 2 deg and, for revolute joints, 1 % of
-the diagonal (the largest distance between the two axis lines over the child's extent), unless
-check rates the URDF's own line as failing (``EXCUSED``) or refine says, rightly, that check
-cannot place it (``AMBIGUOUS``); and refine never returns a line that check rates worse than
-the one it started from (full table of the 28 models x 3 seeds: ``python -m faom.recovery``).
+``NOT_IDENTIFIABLE``): every revolute and prismatic joint within 2 deg and, for revolute joints,
+1 % of the diagonal (the largest distance between the two axis lines over the child's extent),
+unless check rates the URDF's own line as failing (``EXCUSED``) or the URDF line is not
+identifiable by check (``NOT_IDENTIFIABLE``: refine says "ambiguous", check passes both lines
+and rates refine's answer no worse than the URDF's line, to within check's resolution
+``RATING_RESOLUTION``; where check rates the URDF line better, refine missed it and the joint
+fails); and refine never returns a line that check rates worse
+than the one it started from (full table of the 28 models x 3 seeds: ``python -m faom.recovery``).
 """
 
 from __future__ import annotations
@@ -42,6 +47,10 @@ from reart_data.model import ArticulatedModel
 
 MAX_AXIS_DEG = 2.0      # the criteria of this test, not faom's
 MAX_LINE_DIAG = 0.01
+#: check's resolution in rating units: a sample counts as touching within 0.25 % diag of the
+#: parent (faom.sweep.CONTACT_DELTA), 0.25 of the gap tolerance (1 % diag); ratings closer than
+#: this do not tell two lines apart
+RATING_RESOLUTION = 0.25
 
 #: Joints whose URDF line fails the model's own check, and how (``python -m faom.recovery --truth``,
 #: 6000 samples, default tolerances pen 0.5 % / gap 1 % of the diagonal): (measure that fails, why).
@@ -69,20 +78,33 @@ EXCUSED = {
     ("washing_machine_103480", "joint_6"): ("pen", "the door sweeps into the body"),
 }
 
-#: Joints check cannot place: refine must say "ambiguous" (and it is, when check passes the URDF
-#: line too). Figures of the recovery run (docs/faom.md): door_8877 is one quad, its URDF hinge lies
-#: 0.87 % diag past the quad's edge and 0.57 % off its plane; check rates it 0.90 and passes lines
-#: 2 % diag around it (0.87-1.08 in three of eight directions), refine's line 1.33 % off rates 0.04;
-#: the pot lid, lifted off, loses its contact along any direction (URDF lift rated 0.61, the guess
-#: 5 deg off 0.55: kept); the switch's rocker turns 0.31 rad: check passes lines 9 % from the URDF's
-#: (0.00) and the URDF's (0.84); coffee_machine_102145's flap turns 0.7 rad about a line 4.7 % diag
-#: from it, and guesses 3 % off pass check (0.5-0.7).
-AMBIGUOUS = {("door_8877", "joint_1"), ("kitchen_pot_100015", "joint_0"), ("switch_100952", "joint_0"),
-             ("coffee_machine_102145", "joint_3")}
+#: Joints whose URDF line check cannot prefer to refine's answer (measured with the recovery
+#: protocol's samples, 4000; docs/faom.md has the table). The criterion (``_judge``): refine says
+#: "ambiguous", check passes both lines, and rates refine's answer no worse than the URDF line
+#: (to within ``RATING_RESOLUTION``).
+NOT_IDENTIFIABLE = {
+    # one quad (zero thickness): the URDF hinge lies 0.87 % diag past the quad's edge and 0.57 %
+    # off its plane, 1.04 % from the edge line, in empty space; check rates it 0.90 (gap 0.90 %),
+    # refine's line (1.33 % off) 0.04, and its valley of passing lines runs 3 % diag across
+    ("door_8877", "joint_1"): "the URDF hinge lies in empty space beside the door's only quad",
+    # the rocker turns 0.31 rad: check rates every line on a 20 x 5 % diag patch behind the
+    # rocker's face 0.00 (no penetration, contact kept at both ends) and the URDF line 0.80-0.84
+    # (pen 0.40-0.42 %); the URDF line is on the rocker's mid-plane (0.12 % diag) but 1.4 % diag
+    # from its box centre across its 7 % thickness, where nothing in the geometry marks it
+    ("switch_100952", "joint_0"): "the rocker's pivot depth is unmarked; check passes a 20 x 5 % patch",
+    # a lid lifted off keeps no contact: check's gap falls as the lift tilts (0.608 % at 0 deg,
+    # 0.577 at 2, 0.546 at 5, 0.52 at 8) while pen rises (0, 0.05, 0.13, 0.24 %), so its rating
+    # (the max) prefers the tilted guess (0.53-0.55) to the URDF lift (0.61) and the guard keeps it
+    ("kitchen_pot_100015", "joint_0"): "check's gap prefers a tilted lift-off to the straight one",
+    # a cover that turns 0.7 rad on a drum, about the drum's axis 8.8 % diag from the cover's
+    # centre: check has two basins, the drum's axis (the URDF line, 0.035; 1 % off it 1.16) and the
+    # flap's box edge 10 % diag away (0.056), both within its resolution of a perfect 0
+    ("coffee_machine_102145", "joint_3"): "the drum's axis and the flap's edge both pass check at ~0",
+}
 
 
 def _judge(model: str, joint: str, jtype: str, axis_deg: float, dist: float, truth_failures: str,
-           ambiguous: str, rating_after: float) -> None:
+           ambiguous: str, rating_after: float, truth_rating: float) -> None:
     """This file's criteria for one refined revolute / prismatic joint."""
     if axis_deg <= MAX_AXIS_DEG and (jtype == "prismatic" or dist <= MAX_LINE_DIAG):
         return
@@ -90,9 +112,12 @@ def _judge(model: str, joint: str, jtype: str, axis_deg: float, dist: float, tru
     if (model, joint) in EXCUSED:
         assert truth_failures, f"{where}, excused but the URDF's line passes check"
         return
-    assert (model, joint) in AMBIGUOUS, f"{where} (not recovered, not excused)"
+    assert (model, joint) in NOT_IDENTIFIABLE, f"{where} (not recovered, not excused)"
     assert ambiguous, f"{where}, and refine did not say the joint is ambiguous"
     assert not truth_failures and rating_after <= 1.0, f"{where}: 'ambiguous' but check fails a line"
+    assert rating_after <= truth_rating + RATING_RESOLUTION, (
+        f"{where}: check rates the URDF line {truth_rating:.3f}, better than refine's {rating_after:.3f}: "
+        "refine missed it")
 
 
 CASES = [("articulated_dev", "dishwasher_11700", 0), ("articulated_dev", "dishwasher_11700", 1),
@@ -114,7 +139,8 @@ def test_recover_joints(real_data, tmp_path, folder, name, seed):
         assert r.rating_after <= r.rating_before + 1e-9, f"{name} {r.joint}: {r.rating_before} -> {r.rating_after}"
         if r.type in ("revolute", "prismatic"):
             dist = 0.0 if r.type == "prismatic" else r.dist
-            _judge(name, r.joint, r.type, r.axis_deg, dist, r.truth_failures, r.ambiguous, r.rating_after)
+            _judge(name, r.joint, r.type, r.axis_deg, dist, r.truth_failures, r.ambiguous, r.rating_after,
+                   r.truth_rating)
 
 
 def test_pot_lid_lift_is_recovered_or_called_ambiguous(real_data):
@@ -134,7 +160,27 @@ def test_pot_lid_lift_is_recovered_or_called_ambiguous(real_data):
           f"{truth.rating:.2f}; {fit.ambiguous or 'not ambiguous'}")
     assert fit.rating_after <= fit.rating_before + 1e-9
     _judge("kitchen_pot_100015", "joint_0", "prismatic", ang, 0.0, "; ".join(truth.failures), fit.ambiguous,
-           fit.rating_after)
+           fit.rating_after, truth.rating)
+
+
+def test_cover_on_a_drum_is_rescued_when_the_search_finds_nothing(real_data):
+    """coffee_machine_102145's cover turns 0.7 rad on a drum, about the drum's axis 8.8 % diag from
+    the cover: far from every edge the attachment cost sees. From the protocol's seed-1 guess (9.7
+    deg, 3.3 % diag off, rated 0.58) no line of the search was rated as well, and refine kept the
+    guess; the rescue (the line the contact normals meet, polished on check's rating) must bring it
+    within this file's criteria. Straight from the URDF, 1500 samples."""
+    model = ArticulatedModel.from_urdf(real_data / "articulated_dev" / "coffee_machine_102145" / "mobility.urdf")
+    sw = Sweeper(model, "joint_3", n_points=1500)
+    j = model.joints["joint_3"]
+    T = model.link_poses({n: 0.0 for n in model.movable_joints})[j.parent] @ j.T_parent_joint
+    o, a = T[:3, 3], T[:3, :3] @ j.axis
+    og, ag = perturb(o, a, sw.diag, np.random.default_rng(1))
+    fit = refine_joint(sw, "revolute", og, ag, j.lower, j.upper, RefineOptions(tighten=False))
+    ang, d = line_errors(o, a, fit.origin, fit.axis, sw.moving_mesh.vertices)
+    print(f"\n{ang:.2f} deg, {d / sw.diag * 100:.2f}% diag; check {fit.rating_before:.2f} -> {fit.rating_after:.2f}; "
+          f"{fit.notes[0]}")
+    assert fit.rating_after <= fit.rating_before + 1e-9
+    assert ang <= MAX_AXIS_DEG and d / sw.diag <= MAX_LINE_DIAG, fit.notes
 
 
 @pytest.mark.parametrize("folder,name", [("articulated", "stapler_103299"), ("articulated", "microwave_7128"),
