@@ -73,3 +73,38 @@ def real_data() -> Path:
             pytest.fail(f"{reason}, but REART_REQUIRE_REAL_DATA=1", pytrace=False)
         pytest.skip(reason)
     return root
+
+
+@pytest.fixture(scope="session")
+def stapler_walkthrough(real_data, tmp_path_factory):
+    """The README's `faom` walkthrough of the stapler_1 scan, run once for the session through
+    ``faom.cli.main``, command for command as written (``../shared/real`` read as ``real_data``), in
+    a fresh folder as its working directory (so ``st1`` and ``st1_pkg`` are there); each ``check``
+    also writes its report to ``check_NN.json`` (NN: the step's index). Returns (folder, steps), a
+    step being a dict: argv, comment (the README's), rc, stdout, and snapshot (a copy of ``st1``
+    as the step left it). tests/test_faom_cli.py judges every step; tests/test_faom_ui.py compares
+    the page with it: the slow ``joint --propose`` and ``refine`` run once, not once per module."""
+    import contextlib
+    import io
+    import shutil
+
+    from test_faom_cli import walkthrough
+
+    from faom.cli import main
+
+    readme = Path(__file__).resolve().parents[1] / "README.md"
+    root = tmp_path_factory.mktemp("stapler_walkthrough")
+    steps = []
+    with pytest.MonkeyPatch.context() as mp:
+        mp.chdir(root)
+        for i, (argv, comment) in enumerate(walkthrough(readme.read_text(), "```\nF=.venv/bin/faom\n", "$F")):
+            argv = [a.replace("../shared/real", str(real_data)) for a in argv]
+            extra = ["--json", str(root / f"check_{i:02d}.json")] if argv[0] == "check" else []
+            out = io.StringIO()
+            with contextlib.redirect_stdout(out):
+                rc = main(argv + extra)
+            snapshot = root / "snapshots" / f"{i:02d}_{argv[0]}"
+            if (root / "st1").is_dir():
+                shutil.copytree(root / "st1", snapshot)
+            steps.append({"argv": argv, "comment": comment, "rc": rc, "stdout": out.getvalue(), "snapshot": snapshot})
+    return root, steps

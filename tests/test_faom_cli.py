@@ -12,7 +12,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from faom.cli import main
 from faom.project import Project
 
 README = Path(__file__).resolve().parents[1] / "README.md"
@@ -42,11 +41,6 @@ def claimed(comment: str, pattern: str) -> float:
     return float(m.group(1))
 
 
-@pytest.fixture(scope="module")
-def stapler(real_data, tmp_path_factory):
-    return real_data, tmp_path_factory.mktemp("faom_cli")
-
-
 def test_the_guide_runs_the_readme_walkthrough():
     """docs/faom.md's example is the README's, command for command (only the scan's path differs)."""
     ours = [(a[:1] + a[2:] if a[0] == "init" else a) for a, _ in
@@ -56,20 +50,20 @@ def test_the_guide_runs_the_readme_walkthrough():
     assert ours == guide
 
 
-def test_stapler_through_the_cli(stapler, capsys, monkeypatch):
-    """The README's walkthrough, run as written, and what each step must have produced and claims."""
-    real, tmp = stapler
-    monkeypatch.chdir(tmp)
-    steps = walkthrough(README.read_text(), "```\nF=.venv/bin/faom\n", "$F")
-    assert [a[0] for a, _ in steps] == ["init", "frame", "views", "segment", "joint", "animate", "check",
-                                        "refine", "check", "export"]
-    m = tmp / "st1"
+def test_stapler_through_the_cli(stapler_walkthrough):
+    """The README's walkthrough, run as written (once for the session: tests/conftest.py), and what
+    each step must have produced and claims: each step judged on the project as that step left it."""
+    tmp, steps = stapler_walkthrough
+    assert [s["argv"][0] for s in steps] == ["init", "frame", "views", "segment", "joint", "animate", "check",
+                                             "refine", "check", "export"]
     run = iter(steps)
+    m = None   # st1 as the last step taken left it
 
-    def step(*extra: str) -> tuple[int, str]:
-        argv, comment = next(run)
-        argv = [a.replace("../shared/real", str(real)) for a in argv]
-        return main(argv + list(extra)), comment
+    def step() -> tuple[int, str]:
+        nonlocal m
+        s = next(run)
+        m = s["snapshot"]
+        return s["rc"], s["comment"]
 
     assert step()[0] == 0   # init
     p = Project.load(m)
@@ -80,9 +74,8 @@ def test_stapler_through_the_cli(stapler, capsys, monkeypatch):
     assert step()[0] == 0   # frame --flip-x
     assert step()[0] == 0   # views
     assert (m / "views" / "right.png").is_file()
-    capsys.readouterr()
     assert step()[0] == 0   # segment
-    out = capsys.readouterr().out
+    out = steps[3]["stdout"]
     # exact face splitting: the parts' areas add up to the scan's (the printed relative difference;
     # measured 1.7e-16, rounding only; dropping the cut's sliver pieces under 1e-8 m^2 shows as 4.7e-05)
     assert float(re.search(r"difference ([0-9.e+-]+)\)", out).group(1)) < 1e-12, out
@@ -115,9 +108,9 @@ def test_stapler_through_the_cli(stapler, capsys, monkeypatch):
     assert (sheet < 250).any(axis=-1).mean() > 0.05  # something drawn
 
     # check: opening 1.2 rad the arm's back end runs into the base's riser, where the README says
-    rc, comment = step("--json", str(tmp / "check.json"))
+    rc, comment = step()
     assert rc == 1 and "fails" in comment
-    row = json.loads((tmp / "check.json").read_text())["joints"][0]
+    row = json.loads((tmp / "check_06.json").read_text())["joints"][0]
     assert row["collide_upper"] is not None and row["collide_upper"] < 1.2
     assert row["collide_upper"] == pytest.approx(claimed(comment, r"at ([0-9.]+) rad"), abs=0.05)
     # refine: the line moves little, the upper limit comes back before the collision; check passes

@@ -27,7 +27,6 @@ from faom.cli import main
 from faom.project import Project
 
 ROOT = Path(__file__).resolve().parents[1]
-README = ROOT / "README.md"
 CHROMIUM = shutil.which("chromium") or "/usr/bin/chromium"
 #: The README's polygon (right view, 320 px), started on the model at its 7th corner.
 POLYGON = [(30, 120), (260, 70), (290, 135), (262, 142), (262, 194), (160, 194), (148, 168), (132, 153), (42, 170),
@@ -50,20 +49,23 @@ def _free_port() -> int:
 
 
 @pytest.fixture(scope="module")
-def work(real_data, tmp_path_factory):
-    """st1: `faom init` of the scan (the page does the rest); cli: the README's frame, segment, joint
-    and refine lines run on a copy (the CLI walkthrough's hinge, to compare with)."""
-    from test_faom_cli import walkthrough
-
+def work(stapler_walkthrough, real_data, tmp_path_factory):
+    """st1: `faom init` of the scan (the page does the rest); cli: the README's walkthrough through
+    its refine (the CLI walkthrough's hinge, to compare with). Both are copies of what the session's
+    run of the README's walkthrough (tests/conftest.py: stapler_walkthrough) left after ``init`` and
+    after ``refine`` (its views, animate and check steps in between write no annotation)."""
     tmp = tmp_path_factory.mktemp("faom_ui")
-    scan = real_data / "scans" / "stapler_1" / "textured.obj"
-    assert main(["init", str(scan), "--category", "stapler", "--out", str(tmp / "st1")]) == 0
-    shutil.copytree(tmp / "st1", tmp / "cli")
-    for argv, _ in walkthrough(README.read_text(), "```\nF=.venv/bin/faom\n", "$F"):
-        if argv[0] in ("frame", "segment", "joint", "refine"):
-            assert main([argv[0], str(tmp / "cli"), *argv[2:]]) == 0
-        if argv[0] == "joint":   # the CLI's proposal, before refine
-            (tmp / "cli_proposed.json").write_text(json.dumps(Project.load(tmp / "cli").joint("hinge").axis.tolist()))
+    _, steps = stapler_walkthrough
+    after = {s["argv"][0]: s for s in reversed(steps)}   # each command's first run
+    for name in ("init", "frame", "segment", "joint", "refine"):
+        assert after[name]["rc"] == 0, (name, after[name]["stdout"])
+    assert after["init"]["argv"] == ["init", str(real_data / "scans" / "stapler_1" / "textured.obj"), "--category",
+                                     "stapler", "--out", "st1"], after["init"]["argv"]
+    shutil.copytree(after["init"]["snapshot"], tmp / "st1")
+    shutil.copytree(after["refine"]["snapshot"], tmp / "cli")
+    # the CLI's proposal, before refine
+    (tmp / "cli_proposed.json").write_text(json.dumps(Project.load(after["joint"]["snapshot"]).joint("hinge")
+                                                      .axis.tolist()))
     return tmp
 
 
