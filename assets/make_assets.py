@@ -1,8 +1,16 @@
 #!/usr/bin/env python
-"""Rebuild the bundled assets (``assets/models``, ``assets/backgrounds``) from nothing.
+"""Rebuild the bundled assets (``assets/models``, ``assets/distractors``, ``assets/backgrounds``).
 
-    .venv/bin/python assets/make_assets.py                 # both libraries, into assets/
+    .venv/bin/python assets/make_assets.py                 # every library, into assets/
     .venv/bin/python assets/make_assets.py --only models --preview /tmp/assets_preview
+    .venv/bin/python assets/make_assets.py --scans ../shared/real/scans   # where the real scans are
+
+Real scans (``assets/scan_models.py``). The real-scan models (``models/<category>/<id>_scan``) and
+the rigid distractors (``distractors/``) are built from the real scans in ``--scans`` (default
+``$REART_REAL_DATA/scans``, else the repository's ``../shared/real/scans``), through FAOM for the
+articulated ones, from the annotations in ``assets/scans/``. Without the scans, one line says so:
+the committed real-scan models are carried over into the rebuilt models library as they are, and
+``distractors/`` is left as it is.
 
 Models. Every model is made the way an annotator makes one from a scan (``assets/faom_build.py``,
 ``docs/assets.md``): the procedural parts (``assets/shapes.py``) are merged into ONE scan-like
@@ -43,11 +51,13 @@ HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
 sys.path.insert(0, str(HERE.parent))
 
-import scenes  # noqa: E402  (siblings of this script)
+import scan_models  # noqa: E402  (siblings of this script)
+import scenes  # noqa: E402
 import shapes  # noqa: E402
 from shapes import ModelSpec  # noqa: E402
 
 from faom.project import JointSpec  # noqa: E402
+from reart_data.errors import InputError  # noqa: E402
 from reart_data.io import atomic_folder  # noqa: E402
 from reart_data.transforms import axis_angle, make_T  # noqa: E402
 
@@ -59,6 +69,7 @@ SEED = 20240601
 UNSEEN = ("box_03", "stapler_03", "cutter_03", "drawer_03", "scissors_03")
 # The seed's category names (seed_faom/urdf_metas.json) where they differ from ours.
 SEED_CATEGORY = {"scissors": "scissor"}
+SYNTHETIC_SOURCE = "synthetic: procedural parts (assets/shapes.py) through FAOM (assets/faom_build.py)"
 
 
 # ------------------------------------------------------------------------------- small helpers
@@ -120,10 +131,12 @@ BuildModel = Callable[[ModelSpec, Path, Path, np.random.Generator], dict]
 
 
 def build_models(out_dir: Path, build_one: BuildModel, only: list[str] | None = None,
-                 progress: bool = True) -> list[dict]:
-    """Build every catalogue model into ``out_dir/<category>/<model_id>/`` and write
-    ``out_dir/index.json``. ``build_one(spec, model_dir, work_dir, rng)`` returns the model's
-    build record (what FAOM did, before/after figures)."""
+                 progress: bool = True, scans: Path | None = None, old_dir: Path | None = None) -> list[dict]:
+    """Build every catalogue model into ``out_dir/<category>/<model_id>/``, the real-scan models
+    (from ``scans``; without them, carried over from the committed library ``old_dir``), and write
+    ``out_dir/index.json``, ``build_report.json`` (procedural) and ``scan_report.json`` (real scans).
+    ``build_one(spec, model_dir, work_dir, rng)`` returns the model's build record (what FAOM did,
+    before/after figures)."""
     specs = [s for s in shapes.catalogue() if not only or s.model_id in only]
     records = []
     with tempfile.TemporaryDirectory(prefix="make_assets_work_") as work_root:
@@ -137,10 +150,17 @@ def build_models(out_dir: Path, build_one: BuildModel, only: list[str] | None = 
         entries.append({"id": spec.model_id, "category": spec.category,
                         "seed_category": SEED_CATEGORY.get(spec.category, spec.category),
                         "urdf": rec["urdf"], "split": "unseen" if spec.model_id in UNSEEN else "seen",
-                        "description": spec.description,
+                        "description": spec.description, "source": SYNTHETIC_SOURCE,
                         "joints": [{"name": j.name, "type": j.type} for j in spec.joints]})
-    write_json(out_dir / "index.json", {"format": MODELS_FORMAT, "synthetic": True,
-                                        "generator": "assets/make_assets.py", "models": entries})
+    if scans is not None:
+        scan_entries, scan_records = scan_models.build_scan_models(out_dir, scans, only, progress)
+    else:
+        scan_entries, scan_records = scan_models.carry_over_scan_models(old_dir, out_dir) if old_dir else ([], [])
+    if scan_entries:
+        scan_models.write_license(out_dir)
+        write_json(out_dir / "scan_report.json", {"models": scan_records})
+    write_json(out_dir / "index.json", {"format": MODELS_FORMAT, "generator": "assets/make_assets.py",
+                                        "models": entries + scan_entries})
     write_json(out_dir / "build_report.json", {"models": records})
     return records
 
@@ -188,7 +208,9 @@ def total_size(root: Path) -> int:
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--out", type=Path, default=HERE, help="assets folder (default: this script's folder)")
-    ap.add_argument("--only", choices=("models", "backgrounds"), help="rebuild one library only")
+    ap.add_argument("--only", choices=("models", "distractors", "backgrounds"), help="rebuild one library only")
+    ap.add_argument("--scans", type=Path, help="the real scans folder (default: $REART_REAL_DATA/scans, else "
+                    "../shared/real/scans beside the repository)")
     ap.add_argument("--ids", nargs="*", help="build only these model / background ids (for development)")
     ap.add_argument("--preview", type=Path, help="also write contact sheets of the results to this folder")
     ap.add_argument("--check-determinism", action="store_true",
@@ -201,10 +223,22 @@ def main(argv: list[str] | None = None) -> int:
     progress = not args.quiet
     from faom_build import build_with_faom  # noqa: PLC0415
 
+    try:
+        scans = scan_models.find_scans(args.scans)
+    except InputError as e:
+        ap.error(str(e))
+    if scans is None:
+        print("no real scans (--scans, $REART_REAL_DATA/scans, ../shared/real/scans): skipping the real-scan models "
+              "(the committed ones are kept) and the distractors (assets/distractors kept as it is)")
+
     def build(root: Path) -> None:
         if args.only in (None, "models"):
             with atomic_folder(root / "models") as tmp:
-                build_models(tmp, build_with_faom, args.ids, progress)
+                build_models(tmp, build_with_faom, args.ids, progress, scans, HERE / "models")
+        wanted = not args.ids or any(d["id"] in args.ids for d in scan_models.distractor_specs())
+        if args.only in (None, "distractors") and scans is not None and wanted:
+            with atomic_folder(root / "distractors") as tmp:
+                scan_models.build_distractors(tmp, scans, args.ids, progress)
         if args.only in (None, "backgrounds"):
             with atomic_folder(root / "backgrounds") as tmp:
                 build_backgrounds(tmp, args.ids, progress)
@@ -222,7 +256,7 @@ def main(argv: list[str] | None = None) -> int:
             return 1 if differ else 0
     args.out.mkdir(parents=True, exist_ok=True)
     build(args.out)
-    for name in ("models", "backgrounds"):
+    for name in ("models", "distractors", "backgrounds"):
         if (args.out / name).is_dir():
             print(f"{args.out / name}: {total_size(args.out / name) / 2**20:.2f} MiB")
     if args.preview:

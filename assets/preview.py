@@ -2,8 +2,8 @@
 
 Models: every model of ``models/index.json`` loaded with ``ArticulatedModel.from_urdf`` and
 rendered at four states from the rest state to the upper limits (all joints together), one row
-per model, the part ids tinted in a fifth tile. Backgrounds: colour beside depth (0-2 m grey,
-holes black) with the desk found by ``samert.desk.find_desk`` outlined.
+per model, the part ids tinted in a fifth tile. Distractors: one tile each, three to a row.
+Backgrounds: colour beside depth (0-2 m grey, holes black) with the desk found by ``samert.desk.find_desk`` outlined.
 """
 
 from __future__ import annotations
@@ -55,8 +55,24 @@ def model_row(model: ArticulatedModel, renderer: Renderer, fractions=(0.0, 0.33,
     return np.concatenate(tiles, axis=1)
 
 
+def distractor_tile(urdf: Path, renderer: Renderer) -> np.ndarray:
+    """A rigid distractor (one link) seen from the front-left above, on a light grey ground."""
+    model = ArticulatedModel.from_urdf(urdf)
+    meshes = [RenderMesh.from_trimesh(m) for n in model.parts for m in model.links[n].meshes]
+    pts = np.concatenate([model.links[n].vertices for n in model.parts])
+    c = (pts.min(0) + pts.max(0)) / 2
+    diag = float(np.linalg.norm(pts.max(0) - pts.min(0)))
+    T_cam_model = invert(look_at(c + diag * np.array([1.0, -0.8, 0.85]), c, up=[0, 0, 1]))
+    o = renderer.render([RenderItem(m, T_cam_model, 1, 1) for m in meshes],
+                        lights=(Light((0.3, 0.8, 0.6), (1, 1, 1), 0.75),), ambient=(0.42,) * 3)
+    rgb = o.rgb.copy()
+    rgb[o.instance_id == 0] = (236, 236, 240)
+    return rgb
+
+
 def write_previews(assets: Path, out: Path) -> list[Path]:
-    """Write ``models_<category>.png`` and ``backgrounds.png`` into ``out``; returns the paths."""
+    """Write ``models_<category>.png``, ``distractors.png`` and ``backgrounds.png`` into ``out``;
+    returns the paths."""
     out.mkdir(parents=True, exist_ok=True)
     paths = []
     index = assets / "models" / "index.json"
@@ -72,6 +88,16 @@ def write_previews(assets: Path, out: Path) -> list[Path]:
             p = out / f"models_{cat}.png"
             save_color(p, np.concatenate(rr, axis=0))
             paths.append(p)
+    dindex = assets / "distractors" / "index.json"
+    if dindex.is_file():
+        K = Intrinsics(420.0, 420.0, 159.5, 119.5, 320, 240)
+        with Renderer(K) as r:
+            tiles = [distractor_tile(assets / "distractors" / d["urdf"], r)
+                     for d in json.loads(dindex.read_text())["distractors"]]
+        p = out / "distractors.png"
+        save_color(p, np.concatenate([np.concatenate(tiles[i:i + 3], axis=1) for i in range(0, len(tiles), 3)
+                                      if len(tiles[i:i + 3]) == 3] or tiles, axis=0))
+        paths.append(p)
     lib = assets / "backgrounds"
     if (lib / "library.json").is_file():
         import cv2

@@ -30,7 +30,7 @@ def config(args, tmp: Path) -> Path:
         d = {"models": {"library": str(real / "articulated"), "split": "all",
                         "categories": ["stapler", "laptop", "box", "eyeglasses", "trashcan"]},
              "backgrounds": {"library": str(real / "backgrounds/ucn_tabletop"), "layout": "ucn"},
-             "placement": {"scale_m": {"default": [0.12, 0.25]}}}
+             "placement": {"size_m": {"default": [0.12, 0.25]}}}
     else:
         d = {"models": {"library": str(REPO / "assets/models")},
              "backgrounds": {"library": str(REPO / "assets/backgrounds")}}

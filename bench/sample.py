@@ -29,7 +29,7 @@ def main() -> None:
     from samert.desk import find_desk
     from samert.look import LightParams, sample_lights
     from samert.sample import SampleMaker, SampleParams
-    from samert.scene import PlacedInstance, Scene
+    from samert.scene import DeskPlane, PlacedInstance, Scene
 
     real = Path(os.environ.get("REART_REAL_DATA", Path(__file__).resolve().parents[1] / "../shared/real"))
     frame = load_frame(real / "backgrounds/ucn_tabletop/000003-depth.png", layout="ucn")
@@ -60,8 +60,9 @@ def main() -> None:
                 poses = model.link_poses()
                 placed.append(PlacedInstance(iid, model.name, urdf, "x", s, {}, T_cam_model,
                                              {n: T_cam_model @ scale_T(T, s) for n, T in poses.items()}))
-            scene = Scene(i, i, "ucn/000003", placed, lights, ambient)
-            sample, t = maker.make(scene, frame, (desk.normal, desk.offset))
+            scene = Scene(sample_index=i, seed=i, background_id="ucn/000003", intrinsics=frame.intrinsics,
+                          desk_plane=DeskPlane.of(desk), instances=placed, lights=lights, ambient=ambient)
+            sample, t = maker.make(scene, frame)
             t0 = time.perf_counter()
             encode_sample(sample)
             t["encode"] = time.perf_counter() - t0

@@ -77,7 +77,7 @@ def main() -> int:
             desks.append(desk)
     t_desks = time.perf_counter() - t0
     entries = [e for e in load_library(args.real / "articulated") if e.category in DESK_SIZES]
-    params = PlacementParams(objects_per_image=tuple(args.objects), scale_m=DESK_SIZES, gap_m=args.gap,
+    params = PlacementParams(objects_per_image=tuple(args.objects), size_m=DESK_SIZES, gap_m=args.gap,
                              drop_height_m=args.drop,
                              decomposition=DecompositionParams.fast() if args.fast else DecompositionParams())
     placer = ScenePlacer(entries, params)

@@ -35,11 +35,11 @@ _SCALE = {"m": 1.0, "mm": 1e-3, "cm": 1e-2, "normalised": 1.0}
 
 @dataclass
 class ScanInfo:
-    """What :func:`load_scan` found: the unit it decided on and the scale applied to reach it."""
+    """What :func:`load_scan` found: the unit it decided on and the metres per scan unit applied."""
 
     path: Path
     units: str
-    scale: float
+    m_per_unit: float
     faces: int
     diagonal: float
     textured: bool

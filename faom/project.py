@@ -349,7 +349,7 @@ def create_scan_project(scan: str | Path, out: str | Path, template: Template, u
             "segmentation": {"default": parts[0]["name"], "steps": []},
             "joints": [],
             "notes": f"scan {Path(scan).resolve()} ({info.faces} faces, {info.units}"
-                     + (f", scaled by {info.scale:g}" if info.scale != 1 else "") + ")",
+                     + (f", scaled by {info.m_per_unit:g}" if info.m_per_unit != 1 else "") + ")",
         }
         data = validate(data, tmp / ANNOTATION, tmp)
         (tmp / ANNOTATION).write_text(dump_yaml(data))

@@ -14,6 +14,9 @@ page reloads it. Nothing here knows about the browser (see :mod:`faom.ui`).
 
 Units and frames: the project's (metres, radians); every point and direction is in the
 canonical frame, which is the page's world frame.
+
+Why one module (~530 lines): every page action is a method of one Session over one undo stack
+and one lock; the browser side stays apart in :mod:`faom.ui`.
 """
 
 from __future__ import annotations

@@ -377,7 +377,7 @@ def metadata(project: Project, meshes: dict[str, trimesh.Trimesh], ordered: list
         "norm_factors": [obj.norm_factor] + [nm.norm_factor for nm in norms],
         "corner_pts": corner,
         "nocs": {"center": [obj.center.tolist()] + [nm.center.tolist() for nm in norms],
-                 "scale": [obj.scale] + [nm.scale for nm in norms]},
+                 "scale": [obj.diagonal] + [nm.diagonal for nm in norms]},
     }
 
 

@@ -1,10 +1,10 @@
 """Object sizes per category: the one table FAOM, SAMERT and the tests read.
 
 A size is the diagonal of the object's rest-state tight axis-aligned box in its model frame
-(``ArticulatedModel.object_norm.scale``), in metres. Three ranges per category, for three questions:
+(``ArticulatedModel.object_norm.diagonal``), in metres. Three ranges per category, for three questions:
 
 - ``placed``: the sizes SAMERT gives an instance on a desk (``samert.placement.PlacementParams``
-  and the job config's ``placement.scale_m`` default to :data:`PLACED_SIZE_M`); desktop scale.
+  and the job config's ``placement.size_m`` default to :data:`PLACED_SIZE_M`); desktop scale.
 - ``plausible``: every size a real object of the category can have; FAOM's unit check
   (``faom.templates.Template.size_range_m``) calls a scan outside it a unit mistake (a diagonal a
   thousand times off), so it is wide.
@@ -49,7 +49,7 @@ SIZES: dict[str, CategorySize] = {
     "default": CategorySize((0.10, 0.30), (0.005, 5.0)),
 }
 
-#: Placed size range per category (SAMERT's default ``scale_m``), ``default`` included.
+#: Placed size range per category (SAMERT's default ``size_m``), ``default`` included.
 PLACED_SIZE_M: dict[str, tuple[float, float]] = {k: v.placed for k, v in SIZES.items() if v.placed is not None}
 
 

@@ -116,7 +116,7 @@ def cmd_inspect(args: argparse.Namespace) -> int:
         for name in model.parts:
             n = model.part_norms[name]
             print(f"  part {model.part_ids[name]} {name}: NOCS centre {np.round(n.center, 4).tolist()}, "
-                  f"diagonal {n.scale:.4g}")
+                  f"diagonal {n.diagonal:.4g}")
         return 0
     from .rgbd import load_frame
 
@@ -169,6 +169,10 @@ def _add_export(sub: argparse._SubParsersAction) -> None:
                    help="coco: category list file (one name per line, parts as category/link): fixes the ids")
     p.add_argument("--amodal", action="store_true", help="coco: masks are the full (amodal) silhouettes")
     p.add_argument("--polygons", action="store_true", help="coco: segmentations as polygons, not RLE")
+    p.add_argument("--no-distractors", dest="distractors", action="store_false",
+                   help="leave the rigid distractors out (default: annotated as category / objects 'distractor')")
+    p.add_argument("--distractor-library", type=Path,
+                   help="bop: the distractor library the data was made from (default: the one the manifest names)")
     p.set_defaults(func=cmd_export)
 
 
@@ -179,12 +183,13 @@ def cmd_export(args: argparse.Namespace) -> int:
 
         counts = export_coco(args.dataset, args.out, parts=args.parts, depth=args.depth, amodal=args.amodal,
                              polygons=args.polygons, categories=args.categories, library=args.library,
-                             force=args.force, progress=progress)
+                             include_distractors=args.distractors, force=args.force, progress=progress)
     else:
         from .exports.bop import export_bop
 
         counts = export_bop(args.dataset, args.out, parts=args.parts, split=args.split,
                             depth_scale=args.depth_scale, scene_size=args.scene_size, library=args.library,
+                            include_distractors=args.distractors, distractor_library=args.distractor_library,
                             force=args.force, progress=progress)
     print(f"wrote {args.out} ({args.format}): " + ", ".join(f"{v} {k}" for k, v in counts.items()))
     return 0

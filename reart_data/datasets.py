@@ -9,6 +9,10 @@ and the rank- and worker-aware split of the data for distributed training (DDP).
   installed), everything else (labels, whose instances differ per image; keys) is kept as a list.
 - :class:`ShardImages` indexes the shards once (tar member offsets) and reads any sample by
   index: ``len`` and random access, for image-level training (detectors, segmentation).
+- Every id of the ``instance`` map is of one kind (:func:`instance_kinds`): ``"articulated"``
+  (``labels["instances"]``: parts, joints, NOCS, the training targets) or ``"distractor"``
+  (``labels["distractors"]``, schema 4: rigid clutter with a mask and a pose, no parts or NOCS;
+  :meth:`Sample.kind <reart_data.labels.Sample.kind>` asks for one id).
 - :func:`distributed_split` finds the rank and world size (arguments, else
   ``torch.distributed``, else ``RANK`` / ``WORLD_SIZE``); :func:`rank_indices` gives one rank its
   share of an epoch, every sample exactly once over all ranks (no padding: counts differ by at
@@ -92,6 +96,14 @@ def sample_dict(sample: Sample) -> dict:
     """A sample as a plain dict (what :class:`ShardImages` returns): ``key``, the maps, ``labels``."""
     return {"key": sample.key, "rgb": sample.rgb, "depth": sample.depth, "instance": sample.instance,
             "part": sample.part, "nocs": sample.nocs, "labels": sample.labels}
+
+
+def instance_kinds(labels: dict) -> dict[int, str]:
+    """Instance id -> ``"articulated"`` or ``"distractor"`` for every labelled id of a sample's
+    ``instance`` map (docs/labels.md); 0 (background) is not in it."""
+    kinds = {int(i["id"]): "articulated" for i in labels.get("instances", [])}
+    kinds.update({int(d["id"]): "distractor" for d in labels.get("distractors", [])})
+    return kinds
 
 
 # ------------------------------------------------------------------------------ distribution

@@ -8,6 +8,7 @@ import numpy as np
 from .camera import Intrinsics
 from .labels import Sample
 
+DISTRACTOR_GREY = (150, 150, 150)
 _BOX_EDGES = [(0, 1), (0, 2), (1, 3), (2, 3), (4, 5), (4, 6), (5, 7), (6, 7), (0, 4), (1, 5), (2, 6), (3, 7)]
 
 
@@ -60,7 +61,7 @@ def draw_labels(sample: Sample, boxes: bool = True, part_axes: bool = True,
     K = Intrinsics.from_K(np.asarray(lab["K"]), lab["image"]["width"], lab["image"]["height"])
     img = sample.rgb.copy()
     mask = sample.instance > 0
-    tint = colorize_ids(sample.instance.astype(np.int64) * 8 + sample.part)
+    tint = part_colors(sample)
     img[mask] = (0.6 * img[mask] + 0.4 * tint[mask]).astype(np.uint8)
     colors = id_colors(64)
     for inst in sample.instances:
@@ -93,9 +94,18 @@ def draw_labels(sample: Sample, boxes: bool = True, part_axes: bool = True,
     return img
 
 
+def part_colors(sample: Sample) -> np.ndarray:
+    """(H, W, 3) uint8: a colour per (instance, part); rigid distractors (``sample.distractors``)
+    in grey, so they are never taken for an articulated part."""
+    out = colorize_ids(sample.instance.astype(np.int64) * 8 + sample.part)
+    for d in sample.distractors:
+        out[sample.instance == d["id"]] = DISTRACTOR_GREY
+    return out
+
+
 def sample_row(sample: Sample) -> np.ndarray:
     """RGB | depth | part masks | NOCS | label overlay, side by side."""
-    parts = colorize_ids(sample.instance.astype(np.int64) * 8 + sample.part)
+    parts = part_colors(sample)
     return np.concatenate([sample.rgb, colorize_depth(sample.depth), parts, colorize_nocs(sample.nocs),
                            draw_labels(sample)], axis=1)
 

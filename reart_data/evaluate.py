@@ -5,6 +5,9 @@ line, or one JSON document), matches predicted parts to ground-truth parts per s
 3D IoU (greedy by score, :func:`reart_data.metrics.greedy_match`) and returns AP (percent, VOC
 all-point) at rotation / translation / 3D IoU thresholds, plus joint errors of matched parts. All
 poses are in the OpenCV camera frame of the sample, metres; errors in degrees and centimetres.
+
+Why one module (~520 lines): reading predictions, matching, AP and the report table are one
+pipeline over one prediction schema; split, each piece would import all the others.
 """
 
 from __future__ import annotations

@@ -17,6 +17,8 @@ import numpy as np
 from .transforms import apply, axis_angle, make_T
 
 SCHEMA = "reart-data/sample/3"   # 3: NOCS EXR over the object box (its data window), one-line JSON
+SCHEMA_DISTRACTORS = "reart-data/sample/4"  # 4: a `distractors` list (samples of jobs with distractors;
+#                                             the others stay 3, byte for byte)
 #                                  2: amodal masks (mask_all, bbox_all, pixels_truncated)
 # Map members of a sample, by suffix: (dtype, channels, meaning).
 MAPS = {
@@ -44,18 +46,32 @@ class Sample:
 
     @property
     def instances(self) -> list[dict]:
+        """The articulated instances (parts, joints, NOCS): every training target."""
         return self.labels.get("instances", [])
 
+    @property
+    def distractors(self) -> list[dict]:
+        """The rigid distractors (schema 4): ids in ``instance``, masks and a pose, no parts, no NOCS."""
+        return self.labels.get("distractors", [])
+
+    def kind(self, instance_id: int) -> str | None:
+        """``"articulated"``, ``"distractor"`` or None (no such id) of an id of the instance map."""
+        if any(i["id"] == instance_id for i in self.instances):
+            return "articulated"
+        if any(d["id"] == instance_id for d in self.distractors):
+            return "distractor"
+        return None
+
     def mask_all(self, instance_id: int, part_id: int | None = None) -> np.ndarray:
-        """(H, W) bool amodal mask: the full silhouette (inside the image) of an instance, or of
-        one of its parts, as if nothing else were in the scene (decoded from the labels'
-        ``mask_all`` RLE). ``instance == id`` is the visible part of it."""
+        """(H, W) bool amodal mask: the full silhouette (inside the image) of an instance (or a
+        distractor), or of one of its parts, as if nothing else were in the scene (decoded from the
+        labels' ``mask_all`` RLE). ``instance == id`` is the visible part of it."""
         from .rle import rle_decode
 
-        inst = next((i for i in self.instances if i["id"] == instance_id), None)
+        inst = next((i for i in self.instances + self.distractors if i["id"] == instance_id), None)
         if inst is None:
             raise KeyError(f"sample {self.key} has no instance {instance_id}")
-        entry = inst if part_id is None else next((p for p in inst["parts"] if p["part_id"] == part_id), None)
+        entry = inst if part_id is None else next((p for p in inst.get("parts", []) if p["part_id"] == part_id), None)
         if entry is None:
             raise KeyError(f"sample {self.key}: instance {instance_id} has no part {part_id}")
         if "mask_all" not in entry:
@@ -63,10 +79,10 @@ class Sample:
         return rle_decode(entry["mask_all"])
 
 
-def scale_T(T: np.ndarray, scale: float) -> np.ndarray:
-    """A rigid 4x4 transform with its translation multiplied by ``scale`` (model units -> metres)."""
+def scale_T(T: np.ndarray, m_per_unit: float) -> np.ndarray:
+    """A rigid 4x4 transform with its translation multiplied by ``m_per_unit`` (model units -> metres)."""
     T = np.array(T, dtype=float)
-    T[:3, 3] *= scale
+    T[:3, 3] *= m_per_unit
     return T
 
 
@@ -77,13 +93,13 @@ def similarity_parts(T: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
     return A / s, T[:3, 3].copy(), s
 
 
-def T_cam_nocs(T_cam_frame: np.ndarray, scale: float, T_nocs_frame: np.ndarray) -> np.ndarray:
+def T_cam_nocs(T_cam_frame: np.ndarray, m_per_unit: float, T_nocs_frame: np.ndarray) -> np.ndarray:
     """4x4 similarity mapping NOCS coordinates to the camera frame (metres).
 
-    ``T_cam_frame`` rigid (camera <- link or model frame, metres); ``scale`` metres per model unit;
-    ``T_nocs_frame`` the affine map from that frame's model-unit points to NOCS.
+    ``T_cam_frame`` rigid (camera <- link or model frame, metres); ``m_per_unit`` metres per model
+    unit; ``T_nocs_frame`` the affine map from that frame's model-unit points to NOCS.
     """
-    return T_cam_frame @ np.diag([scale, scale, scale, 1.0]) @ np.linalg.inv(T_nocs_frame)
+    return T_cam_frame @ np.diag([m_per_unit, m_per_unit, m_per_unit, 1.0]) @ np.linalg.inv(T_nocs_frame)
 
 
 def nocs_pose(T: np.ndarray) -> dict:

@@ -25,27 +25,27 @@ import numpy as np
 class NocsNorm:
     """NOCS normalisation of one point set in one frame.
 
-    ``center`` (3,) and ``extents`` (3,) of the tight axis-aligned box and ``scale`` = its diagonal
-    length ``d``, all in the frame's units.
+    ``center`` (3,) and ``extents`` (3,) of the tight axis-aligned box and ``diagonal`` = its
+    diagonal length ``d``, all in the frame's units.
     """
 
     center: np.ndarray
-    scale: float
+    diagonal: float
     extents: np.ndarray
 
     def __post_init__(self) -> None:
         center = np.asarray(self.center, dtype=float).reshape(3)
         extents = np.asarray(self.extents, dtype=float).reshape(3)
-        scale = float(self.scale)
-        if not (np.isfinite(center).all() and np.isfinite(extents).all() and np.isfinite(scale)):
+        diagonal = float(self.diagonal)
+        if not (np.isfinite(center).all() and np.isfinite(extents).all() and np.isfinite(diagonal)):
             raise ValueError("NOCS normalisation with non-finite values")
-        if scale <= 0.0:
-            raise ValueError(f"NOCS normalisation needs a positive diagonal, got {scale}")
+        if diagonal <= 0.0:
+            raise ValueError(f"NOCS normalisation needs a positive diagonal, got {diagonal}")
         for arr in (center, extents):
             arr.setflags(write=False)
         object.__setattr__(self, "center", center)
         object.__setattr__(self, "extents", extents)
-        object.__setattr__(self, "scale", scale)
+        object.__setattr__(self, "diagonal", diagonal)
 
     @classmethod
     def from_bounds(cls, lower: np.ndarray, upper: np.ndarray) -> NocsNorm:
@@ -54,7 +54,7 @@ class NocsNorm:
         extents = upper - lower
         if np.any(extents < 0):
             raise ValueError(f"box bounds out of order: {lower} > {upper}")
-        return cls(center=(lower + upper) / 2.0, scale=float(np.linalg.norm(extents)), extents=extents)
+        return cls(center=(lower + upper) / 2.0, diagonal=float(np.linalg.norm(extents)), extents=extents)
 
     @classmethod
     def from_points(cls, points: np.ndarray) -> NocsNorm:
@@ -67,7 +67,7 @@ class NocsNorm:
     @property
     def norm_factor(self) -> float:
         """``1 / d``, as the seed's ``urdf_metas.json`` ``norm_factors`` (per frame unit)."""
-        return 1.0 / self.scale
+        return 1.0 / self.diagonal
 
     @property
     def bounds(self) -> np.ndarray:
@@ -77,15 +77,15 @@ class NocsNorm:
     @property
     def nocs_bounds(self) -> np.ndarray:
         """(2, 3) the box in NOCS: ``0.5 -+ extents / (2 d)`` (inside ``[0, 1]^3``)."""
-        half = self.extents / (2.0 * self.scale)
+        half = self.extents / (2.0 * self.diagonal)
         return np.stack([0.5 - half, 0.5 + half])
 
     @cached_property
     def T_nocs_frame(self) -> np.ndarray:
         """4x4 affine map from frame points to NOCS: ``diag(1/d) | 0.5 - c/d``."""
         T = np.eye(4)
-        T[:3, :3] /= self.scale
-        T[:3, 3] = 0.5 - self.center / self.scale
+        T[:3, :3] /= self.diagonal
+        T[:3, 3] = 0.5 - self.center / self.diagonal
         T.setflags(write=False)
         return T
 
@@ -93,18 +93,18 @@ class NocsNorm:
     def T_frame_nocs(self) -> np.ndarray:
         """4x4 inverse of :attr:`T_nocs_frame`: NOCS -> frame points."""
         T = np.eye(4)
-        T[:3, :3] *= self.scale
-        T[:3, 3] = self.center - 0.5 * self.scale
+        T[:3, :3] *= self.diagonal
+        T[:3, 3] = self.center - 0.5 * self.diagonal
         T.setflags(write=False)
         return T
 
     def to_nocs(self, points: np.ndarray) -> np.ndarray:
         """(..., 3) frame points -> NOCS coordinates."""
-        return (np.asarray(points, dtype=float) - self.center) / self.scale + 0.5
+        return (np.asarray(points, dtype=float) - self.center) / self.diagonal + 0.5
 
     def from_nocs(self, nocs: np.ndarray) -> np.ndarray:
         """(..., 3) NOCS coordinates -> frame points."""
-        return (np.asarray(nocs, dtype=float) - 0.5) * self.scale + self.center
+        return (np.asarray(nocs, dtype=float) - 0.5) * self.diagonal + self.center
 
 
 def norms_from_urdf_meta(meta: Mapping) -> list[NocsNorm]:
@@ -112,7 +112,7 @@ def norms_from_urdf_meta(meta: Mapping) -> list[NocsNorm]:
 
     Index 0 is the whole object, index ``i`` the link ``link_names[i - 1]``. The corners are in the
     raw scanned-mesh frame (not the URDF frame, which the entry's ``joint_xyz`` uses), so only the
-    frame-independent parts (``scale``, ``norm_factor``, the extents up to an axis permutation)
+    frame-independent parts (``diagonal``, ``norm_factor``, the extents up to an axis permutation)
     compare with a model loaded from the URDF. The returned ``norm_factor`` equal the entry's
     ``norm_factors``.
     """

@@ -101,12 +101,13 @@ def urdf_text(name: str, links: Sequence[UrdfLink], joints: Sequence[Joint], com
     return "\n".join(out) + "\n"
 
 
-def write_obj(mesh: trimesh.Trimesh, path: str | Path, appearance: bool = False) -> Path:
+def write_obj(mesh: trimesh.Trimesh, path: str | Path, appearance: bool = False, digits: int = 8) -> Path:
     """Write ``mesh`` to the OBJ file ``path`` (its folder made) and return the path.
 
     Geometry only (``appearance=False``): ``v`` lines at full precision (``%.17g``: they read
     back bit for bit) and 1-based ``f`` lines. With ``appearance``: trimesh's exporter with the
-    mesh's colours or texture (``<stem>.mtl`` and the texture image beside the OBJ).
+    mesh's colours or texture (``<stem>.mtl`` and the texture image beside the OBJ), numbers with
+    ``digits`` decimals.
     """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -116,7 +117,7 @@ def write_obj(mesh: trimesh.Trimesh, path: str | Path, appearance: bool = False)
         path.write_text("\n".join(lines) + "\n")
         return path
     result = trimesh.exchange.obj.export_obj(mesh, include_normals=False, include_color=True, include_texture=True,
-                                             return_texture=True, mtl_name=f"{path.stem}.mtl")
+                                             return_texture=True, mtl_name=f"{path.stem}.mtl", digits=digits)
     text, files = result if isinstance(result, tuple) else (result, {})
     path.write_text(text)
     for fname, data in files.items():

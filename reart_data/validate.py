@@ -11,6 +11,8 @@ Checks, per sample:
   three of its standard errors (the noise averages out of the median); same limits.
 - masks: each instance's visible 2D box and pixel counts equal those of the maps; no id in the
   maps without a label; NOCS values inside [0, 1].
+- distractors (schema 4): the same mask checks; none carries parts, joints, a category or NOCS
+  (its pixels hold no NOCS value and part id 0), and no id is both an instance and a distractor.
 - joints: the child link pose equals the parent pose composed with the rest offset and the
   joint motion (rotation about / translation along the labelled axis by state - rest).
 - files: shards against the manifest (sizes, checksums, counts), readable members.
@@ -49,6 +51,7 @@ class Thresholds:
 class Report:
     samples: int = 0
     instances: int = 0
+    distractors: int = 0               # distractor entries checked (schema 4)
     nocs_errors_mm: list[np.ndarray] = field(default_factory=list)
     noisy_nocs_errors_mm: list[np.ndarray] = field(default_factory=list)  # lateral + median depth offset
     parts_checked: int = 0
@@ -100,6 +103,8 @@ class Report:
             ("samples read / in the manifest", f"{self.samples} / {self.expected_samples}", "equal"),
             ("failures", f"{len(self.failures)}", "0"),
         ]
+        if self.distractors:
+            rows[2:2] = [("distractors (no parts, joints or NOCS)", f"{self.distractors}", "")]
         if self.real_samples:   # labelled real frames (reart-data label-sequence): reported, not judged
             e = np.concatenate(self.real_nocs_errors_mm) if self.real_nocs_errors_mm else np.zeros(0)
             fit = f"{np.median(e):.2f} / {np.percentile(e, 99):.2f}" if e.size else "none"
@@ -190,6 +195,38 @@ def _check_amodal(visible: np.ndarray, entry: dict, what: str, fail) -> None:
         fail(f"{what}: amodal mask has {n} pixels, label says pixels_all {entry.get('pixels_all')}")
 
 
+# What an articulated instance has and a distractor must not (docs/labels.md).
+_NOT_DISTRACTOR = ("parts", "joints", "category", "naocs", "naocs_pose", "nocs", "nocs_pose")
+
+
+def _check_distractors(sample: Sample, report: Report, instance_ids: set[int], where: str, fail) -> set[int]:
+    """The checks of the sample's distractors (docs/labels.md); returns their ids."""
+    ids: set[int] = set()
+    for d in sample.distractors:
+        what = f"{where} distractor {d.get('id')}"
+        if d.get("kind") != "distractor":
+            fail(f"{what}: kind {d.get('kind')!r}, expected 'distractor'")
+        extra = [k for k in _NOT_DISTRACTOR if k in d]
+        if extra:
+            fail(f"{what}: carries {', '.join(extra)} (a distractor has no parts, joints, category or NOCS)")
+        if d["id"] in instance_ids or d["id"] in ids:
+            fail(f"{what}: id used twice")
+        ids.add(d["id"])
+        report.distractors += 1
+        m = sample.instance == d["id"]
+        n = int(m.sum())
+        if n != d["pixels_visible"]:
+            fail(f"{what}: {n} visible pixels, label says {d['pixels_visible']}")
+        if box_2d(m) != d["bbox_visible"]:
+            fail(f"{what}: visible box {box_2d(m)}, label says {d['bbox_visible']}")
+        if np.isfinite(sample.nocs[m]).any():
+            fail(f"{what}: {int(np.isfinite(sample.nocs[m]).any(axis=-1).sum())} of its pixels hold NOCS values")
+        if (sample.part[m] != 0).any():
+            fail(f"{what}: its pixels hold part ids {sorted(set(np.unique(sample.part[m]).tolist()) - {0})}")
+        _check_amodal(m, d, what, fail)
+    return ids
+
+
 def check_sample(sample: Sample, report: Report, th: Thresholds, where: str) -> None:
     """Add one sample's checks to the report."""
     fail = report.failures.append
@@ -203,6 +240,7 @@ def check_sample(sample: Sample, report: Report, th: Thresholds, where: str) -> 
             fail(f"{where}: {key}.{name} is {arr.shape[1]}x{arr.shape[0]}, labels say {W}x{H}")
             return
     ids = {inst["id"] for inst in sample.instances}
+    ids |= _check_distractors(sample, report, ids, f"{where}: {key}", fail)
     in_map = set(np.unique(sample.instance).tolist()) - {0}
     if in_map - ids:
         fail(f"{where}: {key}: instance ids {sorted(in_map - ids)} in the map have no label")

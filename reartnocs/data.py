@@ -13,11 +13,13 @@ point cloud of ``M`` points with per-point labels. Frames and units:
   along the labels' ``desk_plane`` normal, x the camera's x axis laid onto the desk, y = z x x),
   so that the network sees every object upright whatever the camera's tilt and roll.
 - ``seg`` (M,) int64: the part label. **0 = background** (desk, other objects, other instances in
-  the box); **k = 1..K = the part id of the model**, i.e. the (k-1)-th part in the model's part
-  order (``ArticulatedModel.parts``: links with geometry in depth-first tree order, the ``part``
-  map of the shards). ``K`` (``max_parts``) is the largest part count the network handles; an
-  instance whose model has more parts is skipped with a warning. Class k therefore means "part k
-  of whatever model this is": class-aware heads are indexed by it.
+  the box, rigid distractors: the labels' ``distractors`` are never training targets, their
+  pixels are background points and occluders); **k = 1..K = the part id of the model**, i.e.
+  the (k-1)-th part in the model's part order (``ArticulatedModel.parts``: links with geometry
+  in depth-first tree order, the ``part`` map of the shards). ``K`` (``max_parts``) is the
+  largest part count the network handles; an instance whose model has more parts is skipped with
+  a warning. Class k therefore means "part k of whatever model this is": class-aware heads are
+  indexed by it.
 - ``nocs`` (M, 3) float32: the part's NPCS (per-part NOCS, ``docs/conventions.md``) of each
   foreground point, in ``[0, 1]``; zeros on background.
 - Joint labels, one joint per part (the paper's one-to-one assumption): part k's joint is the

@@ -9,6 +9,9 @@ Layout of a library folder (see ``docs/backgrounds.md``)::
 
 Every file is written atomically (temp name, then rename), so an interrupted run leaves either the
 old or the new file, never half of one.
+
+Why one module (~510 lines): the library index, its import and its per-frame desk cache are one
+file format with its reader and writer (as bop_toolkit keeps a format's I/O in one place).
 """
 
 from __future__ import annotations

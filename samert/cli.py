@@ -293,19 +293,44 @@ DEMO_README = """\
 # A reart-data demo dataset
 
 Made by `make demo` ({command}): {images} composited RGB-D images of the bundled articulated
-models ({models}) dropped with physics onto {n_bg} desk(s) ({backgrounds}).
+models ({models}) dropped with physics onto {n_bg} desk(s) ({backgrounds}){distractors}.
 
 - `000000.tar`, ...: the shards (webdataset-style tar: per sample `.rgb.png`, `.depth.png` (uint16 mm),
   `.instance.png`, `.part.png` (uint16 ids), `.nocs.exr` (float32), `.nocs.png`, `.json` labels).
 - `manifest.json`: the job's config, seed, package versions, models, backgrounds, split, counts and
   a SHA-256 per shard.
-- `contact_sheet.png`: some samples, one per row: RGB | depth | part masks | NOCS | labels (3D part
-  boxes, part axes, joint axes).
+- `contact_sheet.png`: some samples (the ones showing the most models), one per row: RGB | depth |
+  part masks (distractors grey) | NOCS | labels (3D part boxes, part axes, joint axes).
 - `validate.txt`: the output of `reart-data validate` on this folder.
 
 Read it in Python: `from reart_data.shards import iter_samples; for s in iter_samples("{out}"): ...`
 Every field is described in docs/labels.md of the reart-data repository.
 """
+
+
+def showcase(dataset: Path, n: int) -> set[str]:
+    """The keys of ``n`` samples of ``dataset`` that together show the most different models and
+    distractors: greedily the sample adding most not yet shown (ties: the earliest), at most one
+    per background frame while others remain. Deterministic; labels only are read."""
+    from reart_data.shards import iter_labels
+
+    shown = {}
+    for key, lab in iter_labels(dataset):
+        ids = {i["model_id"] for i in lab.get("instances", [])} | {d["model_id"] for d in lab.get("distractors", [])}
+        shown[key] = (ids, lab.get("background", {}).get("id"))
+    chosen: list[str] = []
+    seen_ids: set[str] = set()
+    seen_bg: set = set()
+    while len(chosen) < min(n, len(shown)):
+        rest = [k for k in shown if k not in chosen]
+        fresh = [k for k in rest if shown[k][1] not in seen_bg] or rest
+        best = max(fresh, key=lambda k: (len(shown[k][0] - seen_ids), -rest.index(k)))
+        chosen.append(best)
+        seen_ids |= shown[best][0]
+        seen_bg.add(shown[best][1])
+        if len(seen_bg) == len({bg for _, bg in shown.values()}):
+            seen_bg = set()
+    return set(chosen)
 
 
 def _cmd_demo(args: argparse.Namespace) -> int:
@@ -333,14 +358,22 @@ def _cmd_demo(args: argparse.Namespace) -> int:
              "validate: OK" if report.ok else "validate: FAILED"]
     atomic_write_text(out / "validate.txt", "\n".join(lines) + "\n")
     print("\n".join(lines))
-    samples = [s for _, s in zip(range(args.sheet), iter_samples(out), strict=False)]
+    keys = showcase(out, args.sheet)
+    samples = []
+    for s in iter_samples(out):
+        if s.key in keys:
+            samples.append(s)
+        if len(samples) == len(keys):
+            break
     save_color(out / "contact_sheet.png", contact_sheet(samples))
     manifest = json.loads((out / "manifest.json").read_text())
     models = manifest["models"]["used"]
     atomic_write_text(out / "README.md", DEMO_README.format(
         command="samert demo" + (f" --backgrounds {args.backgrounds}" if args.backgrounds else ""),
         images=cfg.images, models=", ".join(models[:8]) + (", ..." if len(models) > 8 else ""),
-        n_bg=len(manifest["backgrounds"]), backgrounds=cfg.backgrounds.library, out=out))
+        n_bg=len(manifest["backgrounds"]), backgrounds=cfg.backgrounds.library, out=out,
+        distractors=(f", with real scanned rigid distractors from {cfg.distractors.library} beside them (labelled"
+                     " as `distractors`: masks and poses, no parts, joints or NOCS)") if cfg.has_distractors else ""))
     print(f"demo dataset: {out} (README.md, contact_sheet.png, validate.txt)")
     return 0 if report.ok else 1
 

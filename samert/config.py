@@ -10,6 +10,7 @@ import dataclasses
 import difflib
 import hashlib
 import json
+import logging
 import math
 import types
 import typing
@@ -20,6 +21,8 @@ import yaml
 
 from reart_data.categories import PLACED_SIZE_M
 from reart_data.errors import InputError
+
+log = logging.getLogger(__name__)
 
 MAX_IMAGES = 100_000_000
 #: How joint states are drawn (``placement.joint_sampling``): uniform within the limits, the rest
@@ -47,7 +50,7 @@ class BackgroundsConfig:
 @dataclass
 class PlacementConfig:
     objects_per_image: list[int] = field(default_factory=lambda: [3, 6])   # [min, max]
-    scale_m: dict[str, list[float]] = field(default_factory=lambda: {
+    size_m: dict[str, list[float]] = field(default_factory=lambda: {
         k: list(v) for k, v in PLACED_SIZE_M.items()})   # size (rest-state box diagonal), metres
     joint_sampling: str = "uniform"            # one of JOINT_SAMPLING: how joint states are drawn
     drop_height_m: float = 0.02
@@ -55,6 +58,16 @@ class PlacementConfig:
     images_per_arrangement: int = 4            # settle once, re-place on other desks, this many images
     min_visible_px: int = 1                    # an instance with fewer visible pixels (or its centre outside
                                                # the image) is dropped: the sample is rendered without it
+
+
+@dataclass
+class DistractorsConfig:
+    """Rigid distractors (scanned desk clutter) dropped beside the models (``samert.distractors``).
+    Off while ``library`` is empty or ``count`` is [0, 0]; an old config gives the same bytes."""
+
+    library: str = ""                          # a distractor index (index.json) or its folder; "" = off
+    count: list[int] = field(default_factory=lambda: [1, 3])   # distractors per image [min, max]
+    size_factor: list[float] = field(default_factory=lambda: [1.0, 1.0])  # factor on each one's real size
 
 
 @dataclass
@@ -96,6 +109,7 @@ class JobConfig:
     models: ModelsConfig = field(default_factory=ModelsConfig)
     backgrounds: BackgroundsConfig = field(default_factory=BackgroundsConfig)
     placement: PlacementConfig = field(default_factory=PlacementConfig)
+    distractors: DistractorsConfig = field(default_factory=DistractorsConfig)
     lights: LightsConfig = field(default_factory=LightsConfig)
     textures: TexturesConfig = field(default_factory=TexturesConfig)
     noise: NoiseConfig = field(default_factory=NoiseConfig)
@@ -110,8 +124,18 @@ class JobConfig:
 
         return DeskParams.from_dict(self.desk)
 
+    @property
+    def has_distractors(self) -> bool:
+        """Whether the job places distractors (a library and a count above 0)."""
+        return bool(self.distractors.library) and self.distractors.count[1] > 0
+
     def to_dict(self) -> dict:
-        return dataclasses.asdict(self)
+        """The config as plain data; the ``distractors`` section only where it differs from the
+        default (so a config without one keeps its manifest bytes and its digest)."""
+        d = dataclasses.asdict(self)
+        if self.distractors == DistractorsConfig():
+            d.pop("distractors")
+        return d
 
     @classmethod
     def from_dict(cls, d: dict, src: str | Path = "<config>") -> JobConfig:
@@ -172,6 +196,12 @@ def _build(cls, data: dict, prefix: str, src: Path | str):
     names = [f.name for f in dataclasses.fields(cls)]
     kwargs = {}
     for key, value in data.items():
+        if cls is PlacementConfig and key == "scale_m":  # its name before issue 17
+            if "size_m" in data:
+                raise InputError(f"both '{prefix}size_m' and its old name '{prefix}scale_m' are given; "
+                                 "keep 'size_m'", src)
+            log.warning("%s: '%sscale_m' is deprecated: call it '%ssize_m' (the same metres)", src, prefix, prefix)
+            key = "size_m"
         if cls is JobConfig and key == "image_size":
             raise InputError("'image_size' is not supported: samples keep the size of their backgrounds "
                              "(resize the captures before importing them); remove the key", src)
@@ -221,9 +251,9 @@ def _validate(cfg: JobConfig, src: Path | str) -> None:
     lo_hi = cfg.placement.objects_per_image
     if len(lo_hi) != 2 or not 1 <= lo_hi[0] <= lo_hi[1] <= 100:
         bad(f"'placement.objects_per_image' must be [min, max] with 1 <= min <= max <= 100, got {lo_hi}")
-    for name, rng in cfg.placement.scale_m.items():
+    for name, rng in cfg.placement.size_m.items():
         if len(rng) != 2 or not 0 < rng[0] <= rng[1] < 5:
-            bad(f"'placement.scale_m.{name}' must be [min, max] metres, got {rng}")
+            bad(f"'placement.size_m.{name}' must be [min, max] metres, got {rng}")
     if cfg.models.split not in ("seen", "unseen", "all"):
         bad(f"'models.split' must be seen, unseen or all, got {cfg.models.split!r}")
     if cfg.placement.joint_sampling not in JOINT_SAMPLING:
@@ -231,6 +261,11 @@ def _validate(cfg: JobConfig, src: Path | str) -> None:
             f"got {cfg.placement.joint_sampling!r}")
     if not 0 <= cfg.textures.probability <= 1:
         bad(f"'textures.probability' must be in [0, 1], got {cfg.textures.probability}")
+    dc = cfg.distractors
+    if len(dc.count) != 2 or not 0 <= dc.count[0] <= dc.count[1] <= 50:
+        bad(f"'distractors.count' must be [min, max] with 0 <= min <= max <= 50, got {dc.count}")
+    if len(dc.size_factor) != 2 or not 0 < dc.size_factor[0] <= dc.size_factor[1] <= 10:
+        bad(f"'distractors.size_factor' must be [min, max] with 0 < min <= max <= 10, got {dc.size_factor}")
     for name, rng in (("lights.count", cfg.lights.count), ("lights.intensity", cfg.lights.intensity),
                       ("lights.ambient", cfg.lights.ambient)):
         if len(rng) != 2 or rng[0] > rng[1] or rng[0] < 0 or rng[1] > 100:
@@ -311,6 +346,16 @@ def load_config(path: str | Path, base_dir: str | Path | None = None,
             key = "models" if section is cfg.models else "backgrounds"
             raise InputError(f"'{key}.library' folder does not exist: {lib}", path)
         section.library = str(lib)
+    if cfg.distractors.library:
+        from .distractors import load_distractors
+
+        lib = Path(cfg.distractors.library)
+        if not lib.is_absolute():
+            lib = (base / lib).resolve()
+        if not lib.exists():
+            raise InputError(f"'distractors.library' does not exist: {lib}", path)
+        load_distractors(lib)  # its own one-line errors, naming the index
+        cfg.distractors.library = str(lib)
     return cfg
 
 
@@ -336,13 +381,18 @@ backgrounds:
 
 placement:
   objects_per_image: [3, 6]
-  scale_m:               # object size (rest-state box diagonal) per category, metres
-{scale_m}
+  size_m:                # object size (rest-state box diagonal) per category, metres
+{size_m}
   joint_sampling: uniform  # uniform within limits | rest | limits (either end)
   drop_height_m: 0.02
   max_tries: 20          # placement + physics attempts per scene before giving up on it
   images_per_arrangement: 4  # settle once, re-place on other desks for this many images
   min_visible_px: 1      # instances with fewer visible pixels, or their centre outside the image, are dropped
+
+distractors:             # rigid scanned clutter dropped beside the models (docs/scenes.md)
+  library: ""            # a distractor index (index.json, "reart.assets.distractors/1") or its folder; "" = off
+  count: [1, 3]          # distractors per image [min, max]
+  size_factor: [1.0, 1.0] # factor on each distractor's real size (its index's diagonal_m)
 
 lights:
   count: [1, 3]          # directional lights, random directions and colours
@@ -369,4 +419,4 @@ composite:
 desk: {}                 # desk-finder parameters (samert.desk.DeskParams, docs/backgrounds.md), e.g.
                          #   up: [0, 0, -1]   camera-frame up for a camera looking straight down
                          #   min_confidence: 0.7
-""".replace("{scale_m}", "\n".join(f"    {k}: [{lo:.2f}, {hi:.2f}]" for k, (lo, hi) in PLACED_SIZE_M.items()))
+""".replace("{size_m}", "\n".join(f"    {k}: [{lo:.2f}, {hi:.2f}]" for k, (lo, hi) in PLACED_SIZE_M.items()))

@@ -83,6 +83,8 @@ def job_digest(cfg: JobConfig, context: dict) -> str:
     d.pop("workers")
     d["models"].pop("library")
     d["backgrounds"].pop("library")
+    if "distractors" in d:  # only where the job has the section (samert.config.JobConfig.to_dict)
+        d["distractors"].pop("library")
     d["content"] = context["content_digest"]
     return hashlib.sha256(json.dumps(d, sort_keys=True).encode()).hexdigest()
 
@@ -168,6 +170,7 @@ def write_manifest(cfg: JobConfig, out: Path, models: dict, backgrounds: list[st
     """The manifest, computed from the finished shards (so a resumed job writes the same bytes)."""
     entries, instances, per_cat = [], 0, Counter()
     rejected: Counter = Counter()
+    distractors = 0
     for i, rng in enumerate(shard_ranges(cfg)):
         path = out / shard_name(i)
         keys = []
@@ -175,6 +178,7 @@ def write_manifest(cfg: JobConfig, out: Path, models: dict, backgrounds: list[st
             keys.append(key)
             instances += len(labels["instances"])
             per_cat.update(inst["category"] for inst in labels["instances"])
+            distractors += len(labels.get("distractors", ()))
             rejected.update(labels.get("rejected", {}))
         if len(keys) != len(rng):
             raise InputError(f"shard holds {len(keys)} samples, expected {len(rng)}", path)
@@ -185,6 +189,7 @@ def write_manifest(cfg: JobConfig, out: Path, models: dict, backgrounds: list[st
         "models": models, "backgrounds": backgrounds, "split": models.get("split", {}),
         "counts": {"samples": cfg.images, "shards": len(entries), "instances": instances,
                    "instances_per_category": dict(sorted(per_cat.items())),
+                   **({"distractors": distractors} if cfg.has_distractors else {}),
                    "rejected": dict(sorted(rejected.items()))},
         "shards": entries,
     }

@@ -29,7 +29,6 @@ from __future__ import annotations
 import hashlib
 import logging
 import math
-import shutil
 import tempfile
 import time
 from collections.abc import Mapping, Sequence
@@ -102,8 +101,8 @@ class LinkInertia:
     axes: np.ndarray  # 3x3, columns = principal axes in the link frame (det +1)
 
 
-def piece_inertia(pieces: ConvexPieces | None, scale: float, density: float) -> LinkInertia | None:
-    """Inertia of a link's convex pieces scaled by ``scale`` (model units -> m) at ``density``."""
+def piece_inertia(pieces: ConvexPieces | None, m_per_unit: float, density: float) -> LinkInertia | None:
+    """Inertia of a link's convex pieces scaled by ``m_per_unit`` (model units -> m) at ``density``."""
     if pieces is None or not pieces.pieces:
         return None
     mass, first, second = 0.0, np.zeros(3), np.zeros((3, 3))
@@ -111,9 +110,9 @@ def piece_inertia(pieces: ConvexPieces | None, scale: float, density: float) -> 
         vol = float(p.volume)
         if not np.isfinite(vol) or vol <= 0:
             continue
-        m = density * vol * scale ** 3
-        c = np.asarray(p.center_mass, dtype=float) * scale
-        inertia = np.asarray(p.moment_inertia, dtype=float) * density * scale ** 5  # about c
+        m = density * vol * m_per_unit ** 3
+        c = np.asarray(p.center_mass, dtype=float) * m_per_unit
+        inertia = np.asarray(p.moment_inertia, dtype=float) * density * m_per_unit ** 5  # about c
         mass += m
         first += m * c
         second += inertia + m * (np.dot(c, c) * np.eye(3) - np.outer(c, c))  # about the link origin
@@ -129,19 +128,19 @@ def piece_inertia(pieces: ConvexPieces | None, scale: float, density: float) -> 
     return LinkInertia(mass, com, w, v)
 
 
-def physics_urdf(model: ArticulatedModel, pieces: Mapping[str, ConvexPieces], scale: float,
+def physics_urdf(model: ArticulatedModel, pieces: Mapping[str, ConvexPieces], m_per_unit: float,
                  joint_state: Mapping[str, float] | None = None, density: float = 500.0) -> str:
-    """URDF text of ``model`` for pybullet: metres (``scale`` metres per model unit), every joint
+    """URDF text of ``model`` for pybullet: metres (``m_per_unit`` metres per model unit), every joint
     fixed at its state in ``joint_state`` (actuated joints, model units / radians; missing ones at
     rest; mimic joints follow), collision = ``pieces[link]`` (its OBJ files, absolute paths), inertia
     from the pieces at ``density`` (kg/m^3). Links without pieces get 1e-3 of the total mass.
     Written by :func:`reart_data.urdf_write.urdf_text`."""
     states = model.joint_states(joint_state or {})
-    inertias = {n: piece_inertia(pieces.get(n), scale, density) for n in model.links}
+    inertias = {n: piece_inertia(pieces.get(n), m_per_unit, density) for n in model.links}
     total = sum(i.mass for i in inertias.values() if i is not None)
     if total <= 0:
         raise InputError("no collision pieces with volume: cannot simulate", model.source or model.name)
-    size = float(np.linalg.norm(model.object_norm.extents)) * scale
+    size = float(np.linalg.norm(model.object_norm.extents)) * m_per_unit
     links = []
     for name in model.links:
         inert = inertias[name]
@@ -151,11 +150,11 @@ def physics_urdf(model: ArticulatedModel, pieces: Mapping[str, ConvexPieces], sc
         cp = pieces.get(name)
         links.append(UrdfLink(name, UrdfInertial(inert.mass, make_T(inert.axes, inert.com), np.diag(inert.principal)),
                               collisions=[str(p) for p in (cp.obj_paths if cp is not None else ())],
-                              collision_scale=scale))
+                              collision_scale=m_per_unit))
     joints = []
     for name, joint in model.joints.items():
         T = np.array(joint.T_parent_child(states.get(name, 0.0)))
-        T[:3, 3] *= scale
+        T[:3, 3] *= m_per_unit
         joints.append(Joint(name, "fixed", joint.parent, joint.child, T, joint.axis))
     return urdf_text(model.name, links, joints)
 
@@ -213,7 +212,6 @@ class PhysicsWorld:
     def __init__(self, params: PhysicsParams | None = None):
         self.params = params or PhysicsParams()
         self.client = pb.connect(pb.DIRECT)
-        self._dir = Path(tempfile.mkdtemp(prefix="reart-physics-"))
         self.ground: int | None = None
         self.static: list[int] = []
         self.bodies: dict[int, Body] = {}
@@ -223,7 +221,6 @@ class PhysicsWorld:
         if self.client is not None and pb.isConnected(self.client):
             pb.disconnect(self.client)
         self.client = None
-        shutil.rmtree(self._dir, ignore_errors=True)
 
     def __enter__(self) -> PhysicsWorld:
         return self
@@ -259,16 +256,17 @@ class PhysicsWorld:
     def add(self, urdf_text: str, T_world_model: np.ndarray, name: str = "instance") -> Body:
         """Load a physics URDF with its root (model) frame at ``T_world_model`` (metres), at rest."""
         # pybullet keeps parsed URDFs by file name (across resetSimulation; measured): name each
-        # file by its content, so a name never stands for two different texts
+        # file by its content, so a name never stands for two different texts. The file exists only
+        # while pybullet reads it, in a folder of its own removed at once: a job's workers end by a
+        # signal (daemon processes, never closed), and a world-long folder stayed behind in /tmp.
         digest = hashlib.sha256(urdf_text.encode()).hexdigest()[:24]
-        path = self._dir / f"{digest}.urdf"
-        path.write_text(urdf_text)
-        try:
-            bid = pb.loadURDF(str(path), flags=pb.URDF_USE_INERTIA_FROM_FILE, physicsClientId=self.client)
-        except pb.error as err:
-            raise InputError(f"pybullet cannot load the physics URDF ({err})", name) from None
-        finally:
-            path.unlink(missing_ok=True)
+        with tempfile.TemporaryDirectory(prefix="reart-physics-") as tmp:
+            path = Path(tmp) / f"{digest}.urdf"
+            path.write_text(urdf_text)
+            try:
+                bid = pb.loadURDF(str(path), flags=pb.URDF_USE_INERTIA_FROM_FILE, physicsClientId=self.client)
+            except pb.error as err:
+                raise InputError(f"pybullet cannot load the physics URDF ({err})", name) from None
         info = pb.getDynamicsInfo(bid, -1, physicsClientId=self.client)
         T_base_com = _T(info[3], info[4])
         links = {-1: pb.getBodyInfo(bid, physicsClientId=self.client)[0].decode()}

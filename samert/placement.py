@@ -1,13 +1,18 @@
-"""Placement: choose models, scales, joint states and spots on a desk, drop them with physics, and
+"""Placement: choose models, sizes, joint states and spots on a desk, drop them with physics, and
 record the settled scene (the engine-independent check of the result: ``samert.plausibility``).
+
+Why one module of ~530 lines: the placer's loop (draw a candidate, drop, judge, resample) works on
+its candidates, the prepared models and distractors and its one physics world together; the
+parameters and the prepared models beside it are what that loop reads. (``unseen_instances``, a
+judge of rendered labels, could move to ``samert.sample``.)
 
 Frames and units: metres, radians. The desk frame (``Desk.T_cam_desk``: z up along the plane
 normal, the plane at z = 0) is the physics world; the Scene records poses in the OpenCV camera
 frame (``T_cam_x = desk.T_cam_desk @ T_desk_x``), see ``samert.scene``.
 
-Size. A category's size range (``scale_m``) is the diagonal of the model's rest-state tight
-axis-aligned box in the model frame (``ArticulatedModel.object_norm.scale``, the NAOCS
-normaliser), so ``scale = size / diagonal`` metres per model unit. Models stand upright: the
+Size. A category's size range (``size_m``, metres) is the diagonal of the model's rest-state
+tight axis-aligned box in the model frame (``ArticulatedModel.object_norm.diagonal``, the NAOCS
+normaliser, model units), so ``m_per_unit = size / diagonal`` metres per model unit. Models stand upright: the
 model frame's +z (PartNet-Mobility's up after its root joint) along the desk normal, any yaw.
 
 One scene (:meth:`ScenePlacer.place`), seeded by ``seed`` only:
@@ -34,6 +39,14 @@ Bad input never stops a batch: a model that does not load or has no size range i
 placer (``ScenePlacer.excluded``); a model too big for a desk is skipped on that desk
 (``stats['skipped_models']``); a desk with no free room raises :class:`PlacementError` naming the
 frame (callers skip it and go on).
+
+Distractors (``samert.distractors``; ``ScenePlacer(..., distractors=)``, ``PlacementParams.
+distractor_count``): rigid scanned objects prepared like models, drawn after the models' slots
+(same sizes-to-spots rule, same drop, same verdicts, resampled the same way), numbered after them
+in the scene (``PlacedInstance.kind == "distractor"``). A scene needs one articulated instance.
+
+Why one module of ~520 lines: sampling a candidate, the drop and the verdicts share the candidates,
+the free region and the physics world of one scene; split, each part would pass all of them around.
 """
 
 from __future__ import annotations
@@ -71,7 +84,7 @@ from .desk import Desk
 from .library import ModelEntry
 from .physics import Body, PhysicsParams, PhysicsWorld, physics_urdf, piece_inertia
 from .regions import sample_in_region
-from .scene import PlacedInstance, Scene
+from .scene import DeskPlane, PlacedInstance, Scene
 
 log = logging.getLogger(__name__)
 
@@ -87,7 +100,7 @@ class PlacementParams:
     """
 
     objects_per_image: tuple[int, int] = (3, 6)
-    scale_m: Mapping[str, tuple[float, float]] = field(default_factory=lambda: dict(PLACED_SIZE_M))
+    size_m: Mapping[str, tuple[float, float]] = field(default_factory=lambda: dict(PLACED_SIZE_M))
     joint_sampling: str = "uniform"          # uniform within limits | rest | limits (either end)
     drop_height_m: float = 0.02
     max_tries: int = 20                      # physics tries (drop + settle) that may add instances
@@ -101,14 +114,16 @@ class PlacementParams:
     package_collision: bool = True           # the package's convex pieces where it ships them
     decomposition: DecompositionParams = field(default_factory=DecompositionParams)
     physics: PhysicsParams = field(default_factory=PhysicsParams)
+    distractor_count: tuple[int, int] = (0, 0)      # distractors per scene [min, max] (samert.distractors)
+    distractor_size_factor: tuple[float, float] = (1.0, 1.0)  # factor on each distractor's diagonal_m
 
     def __post_init__(self) -> None:
         lo, hi = self.objects_per_image
         if not 1 <= lo <= hi:
             raise InputError(f"objects_per_image must be [min, max] with 1 <= min <= max, got {[lo, hi]}")
-        for cat, rng in self.scale_m.items():
+        for cat, rng in self.size_m.items():
             if len(rng) != 2 or not 0 < rng[0] <= rng[1]:
-                raise InputError(f"scale_m[{cat!r}] must be [min, max] metres, got {list(rng)}")
+                raise InputError(f"size_m[{cat!r}] must be [min, max] metres, got {list(rng)}")
         if self.joint_sampling not in JOINT_SAMPLING:
             raise InputError(f"joint_sampling must be one of {', '.join(JOINT_SAMPLING)}, "
                              f"got {self.joint_sampling!r}")
@@ -119,19 +134,19 @@ class PlacementParams:
     def from_config(cls, cfg, **overrides) -> PlacementParams:
         """From a job config's ``placement`` section (``samert.config.PlacementConfig``)."""
         return cls(objects_per_image=tuple(cfg.objects_per_image),
-                   scale_m={k: tuple(v) for k, v in cfg.scale_m.items()},
+                   size_m={k: tuple(v) for k, v in cfg.size_m.items()},
                    joint_sampling=cfg.joint_sampling, drop_height_m=float(cfg.drop_height_m),
                    max_tries=int(cfg.max_tries),
                    min_visible_px=int(getattr(cfg, "min_visible_px", 1)), **overrides)
 
     def size_range(self, category: str) -> tuple[float, float] | None:
         """The size range of a category (or the ``default`` one; None when neither exists)."""
-        rng = self.scale_m.get(category, self.scale_m.get("default"))
+        rng = self.size_m.get(category, self.size_m.get("default"))
         return None if rng is None else (float(rng[0]), float(rng[1]))
 
     def to_dict(self) -> dict:
         d = asdict(self)
-        d["scale_m"] = {k: list(v) for k, v in self.scale_m.items()}
+        d["size_m"] = {k: list(v) for k, v in self.size_m.items()}
         d["objects_per_image"] = list(self.objects_per_image)
         return d
 
@@ -150,17 +165,17 @@ class PreparedModel:
 
     @property
     def diagonal(self) -> float:
-        """Rest-state box diagonal in model units (size = scale * diagonal)."""
-        return float(self.model.object_norm.scale)
+        """Rest-state box diagonal in model units (size = m_per_unit * diagonal)."""
+        return float(self.model.object_norm.diagonal)
 
-    def collision_points(self, q: Mapping[str, float], scale: float) -> np.ndarray:
+    def collision_points(self, q: Mapping[str, float], m_per_unit: float) -> np.ndarray:
         """(N, 3) the pieces' hull vertices in the model frame, metres, at joint states q."""
         poses = self.model.link_poses(q)
-        return np.concatenate([apply(poses[n], p.points) for n, p in self.pieces.items()]) * scale
+        return np.concatenate([apply(poses[n], p.points) for n, p in self.pieces.items()]) * m_per_unit
 
-    def footprint(self, q: Mapping[str, float], scale: float) -> tuple[Polygon, float]:
+    def footprint(self, q: Mapping[str, float], m_per_unit: float) -> tuple[Polygon, float]:
         """Model-frame xy footprint (convex hull of the collision points, metres) and lowest z."""
-        pts = self.collision_points(q, scale)
+        pts = self.collision_points(q, m_per_unit)
         return _hull2d(pts[:, :2]), float(pts[:, 2].min())
 
 
@@ -170,7 +185,7 @@ def prepare_model(entry: ModelEntry, params: PlacementParams, cache: str | Path 
     the module docstring). InputError names the model."""
     rng = params.size_range(entry.category)
     if rng is None:
-        raise InputError(f"no size range for category {entry.category!r} (placement scale_m has no "
+        raise InputError(f"no size range for category {entry.category!r} (placement size_m has no "
                          "entry for it and no 'default')", entry.id)
     model = ArticulatedModel.from_urdf(entry.urdf)
     if not model.parts:
@@ -223,12 +238,13 @@ def _Rz(yaw: float) -> np.ndarray:
 @dataclass(eq=False)
 class _Candidate:
     prep: PreparedModel
-    scale: float
+    m_per_unit: float
     q: dict[str, float]
     T_desk_model: np.ndarray
     footprint: Polygon          # desk xy at the drop
     body: Body | None = None
     settled_footprint: Polygon | None = None
+    kind: str = "articulated"   # or "distractor"
 
 
 class ScenePlacer:
@@ -236,7 +252,7 @@ class ScenePlacer:
     client); models and their collision pieces are loaded on first use (decompositions cached on disk)."""
 
     def __init__(self, models: Sequence[ModelEntry], params: PlacementParams | None = None,
-                 cache: str | Path | None = None):
+                 cache: str | Path | None = None, distractors: Sequence = ()):
         self.params = params or PlacementParams()
         self.cache = cache
         self.entries = list(models)
@@ -244,6 +260,10 @@ class ScenePlacer:
             raise InputError("no models to place")
         self.excluded: dict[str, str] = {}       # model id -> why it is left out
         self._prepared: dict[str, PreparedModel] = {}
+        # rigid distractors (reart_data.distractors.DistractorEntry), placed after the models
+        self.distractor_entries = list(distractors)
+        self.excluded_distractors: dict[str, str] = {}
+        self._prepared_distractors: dict[str, PreparedModel] = {}
         self.world = PhysicsWorld(self.params.physics)
 
     def close(self) -> None:
@@ -280,9 +300,32 @@ class ScenePlacer:
     def model(self, model_id: str) -> ArticulatedModel:
         return self._prepared[model_id].model
 
+    def prepared_distractors(self) -> list[PreparedModel]:
+        """Every usable distractor, prepared like a model (``samert.distractors``); one that cannot
+        be is left out with its reason (``excluded_distractors``), none usable is an InputError."""
+        from .distractors import prepare_distractor
+
+        out = []
+        for e in self.distractor_entries:
+            if e.id in self.excluded_distractors:
+                continue
+            if e.id not in self._prepared_distractors:
+                try:
+                    self._prepared_distractors[e.id] = prepare_distractor(
+                        e, self.params.distractor_size_factor, self.params, self.cache)
+                except InputError as err:
+                    self.excluded_distractors[e.id] = str(err)
+                    log.warning("distractor left out: %s", err)
+                    continue
+            out.append(self._prepared_distractors[e.id])
+        if self.distractor_entries and not out:
+            raise InputError("no usable distractor: " + "; ".join(self.excluded_distractors.values()))
+        return out
+
     # ------------------------------------------------------------------------------ scene
     def place(self, desk: Desk, seed: int, sample_index: int = 0, background_id: str | None = None) -> Scene:
-        """One settled scene on ``desk`` from ``seed`` (same inputs -> same scene, bit for bit)."""
+        """One settled scene on ``desk`` from ``seed`` (same inputs -> same scene, bit for bit),
+        with the desk's intrinsics and plane."""
         P = self.params
         name = background_id or desk.name
         t_start = time.perf_counter()
@@ -310,11 +353,16 @@ class ScenePlacer:
             raise PlacementError("no model fits the free region of the desk (" +
                                  "; ".join(f"{k}: {v}" for k, v in skipped.items()) + ")", name)
 
+        if desk.intrinsics is None:
+            raise PlacementError("the desk has no intrinsics (a scene holds its camera)", name)
         obstacles = [(o.T_desk_box(), o.extents) for o in desk.obstacles]
         self.world.reset(obstacles)
         self._allowed = desk.free_region(0.0).buffer(P.edge_tolerance_m)
         shapely.prepare(self._allowed)
         n_target = int(rng.integers(P.objects_per_image[0], P.objects_per_image[1] + 1))
+        distractors = self.prepared_distractors() if P.distractor_count[1] > 0 else []
+        d_target = int(rng.integers(P.distractor_count[0], P.distractor_count[1] + 1)) if distractors else 0
+        open_d = d_target
         live: list[_Candidate] = []
         rejected: Counter = Counter()
         rejections: list[dict] = []
@@ -324,17 +372,19 @@ class ScenePlacer:
         settle_stats = []
         while True:
             adding = tries < P.max_tries
-            if adding:
-                for _ in range(open_slots):
-                    cand, why = self._sample(fitting, desk, live, rng)
-                    if cand is None:
-                        unplaced.append(why)
-                        continue
-                    urdf = physics_urdf(cand.prep.model, cand.prep.pieces, cand.scale, cand.q,
-                                        P.physics.density)
-                    cand.body = self.world.add(urdf, cand.T_desk_model, cand.prep.entry.id)
-                    live.append(cand)
-                open_slots = 0
+            if adding:  # the models' open slots, then the distractors' (none without distractors)
+                for pool, slots, kind in ((fitting, open_slots, "articulated"), (distractors, open_d, "distractor")):
+                    for _ in range(slots):
+                        cand, why = self._sample(pool, desk, live, rng)
+                        if cand is None:
+                            unplaced.append(why)
+                            continue
+                        cand.kind = kind
+                        urdf = physics_urdf(cand.prep.model, cand.prep.pieces, cand.m_per_unit, cand.q,
+                                            P.physics.density)
+                        cand.body = self.world.add(urdf, cand.T_desk_model, cand.prep.entry.id)
+                        live.append(cand)
+                open_slots = open_d = 0
             if not live:
                 break
             tries += 1
@@ -352,10 +402,11 @@ class ScenePlacer:
             for cand in bad:
                 self.world.remove(cand.body)
                 live.remove(cand)
-            open_slots = len(bad)
+            open_slots = sum(c.kind == "articulated" for c in bad)
+            open_d = len(bad) - open_slots
             if not bad:
                 break
-        if not live:
+        if not any(c.kind == "articulated" for c in live):  # distractors alone make no sample
             if not tries:
                 raise PlacementError(
                     f"no free spot for any instance (free area {free.area:.4f} m^2, no free disc over "
@@ -364,14 +415,15 @@ class ScenePlacer:
                                  f"unplaced: {'; '.join(dict.fromkeys(unplaced)) or 'none'})", name)
 
         instances = []
-        for i, cand in enumerate(live, start=1):
+        ordered = [c for c in live if c.kind == "articulated"] + [c for c in live if c.kind == "distractor"]
+        for i, cand in enumerate(ordered, start=1):  # distractors numbered after the models
             T_model, T_links = self.world.poses(cand.body)
             e = cand.prep.entry
             instances.append(PlacedInstance(
                 instance_id=i, model_id=e.id, urdf_path=str(e.urdf), category=e.category,
-                scale=float(cand.scale), joint_state=dict(cand.q),
+                m_per_unit=float(cand.m_per_unit), joint_state=dict(cand.q),
                 T_cam_model=desk.T_cam_desk @ T_model,
-                T_cam_link={k: desk.T_cam_desk @ v for k, v in T_links.items()}))
+                T_cam_link={k: desk.T_cam_desk @ v for k, v in T_links.items()}, kind=cand.kind))
         total = time.perf_counter() - t_start
         stats = {
             "requested": n_target, "placed": len(instances), "steps": self.world.steps,
@@ -380,10 +432,14 @@ class ScenePlacer:
             "skipped_models": skipped,
             "settle": settle_stats,
         }
+        if distractors:
+            stats["distractors"] = {"requested": d_target, "placed": len(ordered) - sum(
+                c.kind == "articulated" for c in live)}
         if len(instances) < P.objects_per_image[0]:
             log.info("%s: placed %d of %d instances (min %d)", name, len(instances), n_target,
                      P.objects_per_image[0])
-        return Scene(sample_index=sample_index, seed=int(seed), background_id=name, instances=instances,
+        return Scene(sample_index=sample_index, seed=int(seed), background_id=name,
+                     intrinsics=desk.intrinsics, desk_plane=DeskPlane.of(desk), instances=instances,
                      tries=tries, stats=stats)
 
     def _sample(self, models: list[PreparedModel], desk: Desk, live: list[_Candidate],
@@ -401,9 +457,9 @@ class ScenePlacer:
                 return None, why
             prep = models[int(rng.integers(len(models)))]
             lo, hi = prep.size_range
-            scale = float(rng.uniform(lo, hi)) / prep.diagonal
+            m_per_unit = float(rng.uniform(lo, hi)) / prep.diagonal
             q = sample_joint_state(prep.model, P.joint_sampling, rng)
-            fp_model, zmin = prep.footprint(q, scale)
+            fp_model, zmin = prep.footprint(q, m_per_unit)
             if fp_model.area >= region.area:
                 why = (f"{prep.entry.id}: no spot (footprint {fp_model.area:.4f} m^2 > free "
                        f"{region.area:.4f} m^2)")
@@ -417,7 +473,7 @@ class ScenePlacer:
                 fp = affinity.translate(fp, dx, dy)
                 if region.contains(fp):
                     T = make_T(_Rz(float(yaw)), [dx, dy, P.drop_height_m - zmin])
-                    return _Candidate(prep, scale, q, T, fp), ""
+                    return _Candidate(prep, m_per_unit, q, T, fp), ""
             why = f"{prep.entry.id}: no spot found in {len(spots)} tries"
         return None, why
 
@@ -432,7 +488,7 @@ class ScenePlacer:
         if not any(o == self.world.ground and d <= P.touch_m for o, d in contacts):
             return "not_on_desk"
         _, T_links = self.world.poses(cand.body)
-        pts = np.concatenate([apply(T_links[n], p.points * cand.scale) for n, p in cand.prep.pieces.items()])
+        pts = np.concatenate([apply(T_links[n], p.points * cand.m_per_unit) for n, p in cand.prep.pieces.items()])
         fp = _hull2d(pts[:, :2])
         cand.settled_footprint = fp
         if not self._allowed.contains(fp):
@@ -456,13 +512,17 @@ def _inradius(region) -> float:
 def unseen_instances(labels: dict, min_visible_px: int = 1) -> dict[int, str]:
     """The instances of a rendered sample's labels (``docs/labels.md``) that must not stay in it:
     fewer visible pixels than ``min_visible_px``, or the centre of their NAOCS box (the object's
-    rest-state box) behind the camera or projecting outside the image. ``{id: reason}``.
+    rest-state box) behind the camera or projecting outside the image; distractors with fewer
+    visible pixels than ``min_visible_px``. ``{id: reason}``.
 
     The job drops them: the sample is rendered again without them (every other instance rests on
     the desk: step 3 of the placement rejects one that does not), and ``labels["dropped"]`` says which and why.
     """
     cam = Intrinsics.from_K(labels["K"], labels["image"]["width"], labels["image"]["height"])
     out: dict[int, str] = {}
+    for d in labels.get("distractors", ()):  # rigid distractors: the pixel count only
+        if int(d["pixels_visible"]) < min_visible_px:
+            out[int(d["id"])] = f"fewer than {min_visible_px} visible pixel(s)"
     for inst in labels["instances"]:
         pose = inst["naocs_pose"]
         c = float(pose["s"]) * np.asarray(pose["R"], float) @ np.full(3, 0.5) + np.asarray(pose["t"], float)

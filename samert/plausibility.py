@@ -98,7 +98,7 @@ def instance_mesh(inst: PlacedInstance, model: ArticulatedModel, T_frame_cam: np
     """The instance's visual geometry (all parts) in a frame, metres, from its recorded link
     poses; and the same as a solid for inside tests (:func:`samert.collision.solid_mesh` per part)."""
     meshes, solids = [], []
-    S = np.diag([inst.scale, inst.scale, inst.scale, 1.0])
+    S = np.diag([inst.m_per_unit, inst.m_per_unit, inst.m_per_unit, 1.0])
     for name in model.parts:
         T = T_frame_cam @ inst.T_cam_link[name] @ S
         for m in model.links[name].meshes:

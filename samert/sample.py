@@ -1,7 +1,9 @@
 """Scene -> one rendered, composited, labelled sample (see ``docs/labels.md`` for the fields).
 
-One :class:`SampleMaker` per worker process: it keeps the renderer (one GL context), the loaded
-models and their GPU meshes across samples.
+A sample is ``SampleMaker.make(scene, frame)``: the scene (``samert.scene``) holds the camera, the
+desk plane, the instances, lights and textures; the frame gives the background's pixels (its
+intrinsics must be the scene's). One :class:`SampleMaker` per worker process: it keeps the renderer
+(one GL context), the loaded models and their GPU meshes across samples.
 """
 
 from __future__ import annotations
@@ -13,8 +15,11 @@ from dataclasses import dataclass, field
 import cv2
 import numpy as np
 
+from reart_data.camera import Intrinsics
+from reart_data.errors import InputError
 from reart_data.labels import (
     SCHEMA,
+    SCHEMA_DISTRACTORS,
     Sample,
     T_cam_nocs,
     box_2d,
@@ -39,7 +44,7 @@ from .composite import (
     visible_mask,
 )
 from .look import match_brightness, texture_colors
-from .scene import PlacedInstance, Scene
+from .scene import DeskPlane, PlacedInstance, Scene
 
 log = logging.getLogger(__name__)
 
@@ -49,6 +54,7 @@ class SampleParams:
     composite: CompositeParams = field(default_factory=CompositeParams)
     sensor: SensorParams = field(default_factory=SensorParams)
     brightness_match: float = 0.0      # 0 = off; else the strength of the pull towards the background
+    distractors: bool = False          # the job places distractors: schema 4, a `distractors` list in every sample
 
 
 def _amodal_fields(sil: Silhouette) -> dict:
@@ -77,19 +83,19 @@ class SampleMaker:
             self._models[urdf_path] = ArticulatedModel.from_urdf(urdf_path)
         return self._models[urdf_path]
 
-    def renderer(self, frame: RGBDFrame) -> Renderer:
+    def renderer(self, intrinsics: Intrinsics) -> Renderer:
         if self._renderer is None:
-            self._renderer = Renderer(frame.intrinsics)
+            self._renderer = Renderer(intrinsics)
         else:
-            self._renderer.set_intrinsics(frame.intrinsics)
+            self._renderer.set_intrinsics(intrinsics)
         return self._renderer
 
-    def frame_data(self, frame: RGBDFrame, desk_plane) -> dict:
+    def frame_data(self, frame: RGBDFrame, desk_plane: DeskPlane | None) -> dict:
         """Per-background work done once: camera points, valid pixels, the desk-plane pixel mask
         (kept for the last 16 backgrounds: re-placed arrangements move between a few desks)."""
         plane = None
         if desk_plane is not None:
-            plane = (tuple(np.asarray(desk_plane[0]).tolist()), float(desk_plane[1]))
+            plane = (tuple(desk_plane.normal.tolist()), desk_plane.offset)
         key = (id(frame), frame.name, plane)
         fd = self._frame_data.get(key)
         if fd is None or fd["frame"] is not frame:
@@ -106,14 +112,14 @@ class SampleMaker:
 
     def _link_meshes(self, inst: PlacedInstance, link: str, texture: dict | None) -> list[RenderMesh]:
         tex_key = None if texture is None else repr(sorted(texture.items()))
-        key = (inst.urdf_path, link, tex_key, round(inst.scale, 6) if texture else None)
+        key = (inst.urdf_path, link, tex_key, round(inst.m_per_unit, 6) if texture else None)
         if key not in self._meshes:
             meshes = []
             for m in self.model(inst.urdf_path).links[link].meshes:
                 rm = RenderMesh.from_trimesh(m, name=f"{inst.model_id}/{link}")
                 if texture is not None:  # procedural albedo evaluated in metres in the link frame
                     rm = RenderMesh(rm.vertices, rm.faces, rm.normals,
-                                    colors=texture_colors(rm.vertices * inst.scale, texture), name=rm.name)
+                                    colors=texture_colors(rm.vertices * inst.m_per_unit, texture), name=rm.name)
                 meshes.append(rm)
             if len(self._meshes) > 512:  # bound the cache (GPU buffers follow via forget)
                 for old in self._meshes.pop(next(iter(self._meshes))):
@@ -126,27 +132,28 @@ class SampleMaker:
         items = []
         for inst in scene.instances:
             model = self.model(inst.urdf_path)
-            S = np.diag([inst.scale, inst.scale, inst.scale, 1.0])
+            S = np.diag([inst.m_per_unit, inst.m_per_unit, inst.m_per_unit, 1.0])
+            rigid = inst.kind == "distractor"  # a distractor: part id 0, no NOCS (docs/labels.md)
             for link in model.parts:
                 T_cam_obj = inst.T_cam_link[link] @ S
                 for mesh in self._link_meshes(inst, link, scene.textures.get(inst.instance_id)):
-                    items.append(RenderItem(mesh, T_cam_obj, inst.instance_id, model.part_ids[link],
-                                            model.T_nocs_link(link)))
+                    items.append(RenderItem(mesh, T_cam_obj, inst.instance_id, 0 if rigid else model.part_ids[link],
+                                            None if rigid else model.T_nocs_link(link)))
         return items
 
     # ------------------------------------------------------------------------------ sample
-    def make(self, scene: Scene, frame: RGBDFrame, desk_plane: tuple[np.ndarray, float] | None,
-             background_info: dict | None = None) -> tuple[Sample, dict[str, float]]:
-        """Render, composite and label ``scene`` over ``frame``.
-
-        ``desk_plane`` is ``(normal, offset)`` of the desk in the camera frame (``n . x + d = 0``,
-        metres) or None. Returns the sample and the time per stage in seconds.
+    def make(self, scene: Scene, frame: RGBDFrame) -> tuple[Sample, dict[str, float]]:
+        """Render, composite and label ``scene`` over the background ``frame`` (whose intrinsics
+        must be ``scene.intrinsics``). Returns the sample and the time per stage in seconds.
         """
+        if frame.intrinsics != scene.intrinsics:
+            raise InputError(f"the scene's intrinsics {scene.intrinsics} are not the frame's "
+                             f"{frame.intrinsics}", frame.name or scene.background_id)
         p = self.params
         times: dict[str, float] = {}
         rng = np.random.default_rng([scene.seed, 1])
         t0 = time.perf_counter()
-        renderer = self.renderer(frame)
+        renderer = self.renderer(scene.intrinsics)
         items = self.render_items(scene)
         lights = tuple(Light(lt.direction, lt.color, lt.intensity) for lt in scene.lights)
         out = renderer.render(items, lights=lights, ambient=scene.ambient)
@@ -157,7 +164,7 @@ class SampleMaker:
         times["amodal"] = time.perf_counter() - t0
 
         t0 = time.perf_counter()
-        fd = self.frame_data(frame, desk_plane)
+        fd = self.frame_data(frame, scene.desk_plane)
         visible = visible_mask(out.depth, frame.depth, fd["on_desk"], p.composite.margin_m)
         times["composite"] = time.perf_counter() - t0
 
@@ -174,7 +181,7 @@ class SampleMaker:
         rgb = blend_colour(rgb_obj, background, visible, p.composite.edge_sigma_px)
         depth = frame.depth.copy()
         depth[visible] = out.depth[visible]
-        depth = sensor_depth(depth, visible, frame.intrinsics.fx, rng, p.sensor)
+        depth = sensor_depth(depth, visible, scene.intrinsics.fx, rng, p.sensor)
         hidden = ~visible  # the render's own maps (fresh per render), hidden pixels cleared in place
         instance, part, nocs = out.instance_id, out.part_id, out.nocs
         instance[hidden] = 0
@@ -183,7 +190,7 @@ class SampleMaker:
         times["composite"] += time.perf_counter() - t0
 
         t0 = time.perf_counter()
-        labels = self.labels(scene, frame, desk_plane, amodal, instance, part, background_info or {})
+        labels = self.labels(scene, amodal, instance, part)
         times["labels"] = time.perf_counter() - t0
         key = sample_key(scene.sample_index)
         return Sample(key, rgb, depth, instance, part, nocs, labels), times
@@ -270,28 +277,29 @@ class SampleMaker:
             return None
         return int(y0), int(y1), int(x0), int(x1)
 
-    def labels(self, scene: Scene, frame: RGBDFrame, desk_plane, amodal: dict, inst_vis: np.ndarray,
-               part_vis: np.ndarray, background_info: dict) -> dict:
+    def labels(self, scene: Scene, amodal: dict, inst_vis: np.ndarray, part_vis: np.ndarray) -> dict:
         """The label document of one sample (every field in ``docs/labels.md``); ``amodal`` from
         :meth:`amodal`."""
-        K = frame.intrinsics
+        K = scene.intrinsics
         doc = {
-            "schema": SCHEMA, "key": sample_key(scene.sample_index), "sample_index": scene.sample_index,
+            "schema": SCHEMA_DISTRACTORS if self.params.distractors else SCHEMA,
+            "key": sample_key(scene.sample_index), "sample_index": scene.sample_index,
             "seed": scene.seed,
             "image": {"width": K.width, "height": K.height}, "K": K.K.tolist(), "depth_scale": 0.001,
-            "background": {"id": scene.background_id, **background_info},
-            "desk_plane": None if desk_plane is None else
-            {"normal": np.asarray(desk_plane[0]).tolist(), "offset": float(desk_plane[1])},
+            "background": {"id": scene.background_id, **scene.background_info},
+            "desk_plane": None if scene.desk_plane is None else scene.desk_plane.to_dict(),
             "lights": [{"direction": list(lt.direction), "color": list(lt.color), "intensity": lt.intensity}
                        for lt in scene.lights],
             "ambient": list(scene.ambient), "tries": scene.tries,
             "depth_sensor_model": self.params.sensor.enabled,
             "instances": [],
         }
+        if self.params.distractors:
+            doc["distractors"] = []
         H, W = inst_vis.shape
         for inst in scene.instances:
             model = self.model(inst.urdf_path)
-            s = inst.scale
+            s = inst.m_per_unit
             empty = Silhouette(np.zeros(inst_vis.shape, bool))
             sil = amodal.get((inst.instance_id, None), empty)
             # The instance's visible pixels lie inside its amodal silhouette (the same triangles,
@@ -305,12 +313,20 @@ class SampleMaker:
                 bbox_vis = [bbox_vis[0] + win[1].start, bbox_vis[1] + win[0].start,
                             bbox_vis[2] + win[1].start, bbox_vis[3] + win[0].start]
             n_whole = n_all + sil.truncated
+            if inst.kind == "distractor":  # masks and a pose, nothing else (docs/labels.md)
+                doc["schema"] = SCHEMA_DISTRACTORS
+                doc.setdefault("distractors", []).append({
+                    "id": inst.instance_id, "kind": "distractor", "model_id": inst.model_id, "scale": s,
+                    "size_m": s * model.object_norm.diagonal, "T_cam_model": inst.T_cam_model.tolist(),
+                    "bbox_visible": bbox_vis, "pixels_visible": n_vis, **_amodal_fields(sil),
+                    "visibility": n_vis / n_whole if n_whole else 0.0})
+                continue
             T_naocs = T_cam_nocs(inst.T_cam_model, s, model.object_norm.T_nocs_frame)
             entry = {
                 "id": inst.instance_id, "model_id": inst.model_id, "category": inst.category, "scale": s,
                 "T_cam_model": inst.T_cam_model.tolist(),
                 "T_cam_link": {n: np.asarray(T).tolist() for n, T in inst.T_cam_link.items()},
-                "naocs": {"center": model.object_norm.center.tolist(), "diagonal": model.object_norm.scale,
+                "naocs": {"center": model.object_norm.center.tolist(), "diagonal": model.object_norm.diagonal,
                           "extents": model.object_norm.extents.tolist(), "units": "model"},
                 "naocs_pose": nocs_pose(T_naocs),
                 "bbox_visible": bbox_vis, "pixels_visible": n_vis, **_amodal_fields(sil),
@@ -325,10 +341,10 @@ class SampleMaker:
                 entry["parts"].append({
                     "part_id": pid, "link": link, "name": link,
                     "T_cam_link": inst.T_cam_link[link].tolist(),
-                    "nocs": {"center": norm.center.tolist(), "diagonal": norm.scale,
+                    "nocs": {"center": norm.center.tolist(), "diagonal": norm.diagonal,
                              "extents": norm.extents.tolist(), "units": "model"},
                     "nocs_pose": nocs_pose(T),
-                    "bbox3d_cam": box_corners_cam(T, norm.extents / norm.scale).tolist(),
+                    "bbox3d_cam": box_corners_cam(T, norm.extents / norm.diagonal).tolist(),
                     "pixels_visible": p_vis, **_amodal_fields(amodal.get((inst.instance_id, pid), empty)),
                 })
             q = model.joint_states(inst.joint_state)

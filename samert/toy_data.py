@@ -64,12 +64,12 @@ def place(maker, model: ToyModel, desk, xy, yaw: float, size_m: float, q: dict, 
     art = maker.model(model.urdf)
     q = art.clip_state(q)
     lo, hi = art.mesh_at(q).bounds
-    scale = size_m / float(np.linalg.norm(hi - lo))
-    T_desk_model = make_T(axis_angle([0, 0, 1], yaw), [xy[0], xy[1], -lo[2] * scale])
+    m_per_unit = size_m / float(np.linalg.norm(hi - lo))
+    T_desk_model = make_T(axis_angle([0, 0, 1], yaw), [xy[0], xy[1], -lo[2] * m_per_unit])
     T_cam_model = desk.T_cam_desk @ T_desk_model
     poses = art.link_poses(q)
-    return PlacedInstance(iid, model.model_id, model.urdf, model.category, scale, q, T_cam_model,
-                          {n: T_cam_model @ scale_T(T, scale) for n, T in poses.items()})
+    return PlacedInstance(iid, model.model_id, model.urdf, model.category, m_per_unit, q, T_cam_model,
+                          {n: T_cam_model @ scale_T(T, m_per_unit) for n, T in poses.items()})
 
 
 def make_dataset(out: str | Path, real_root: str | Path, samples: int, seed: int = 0,
@@ -85,7 +85,7 @@ def make_dataset(out: str | Path, real_root: str | Path, samples: int, seed: int
     from samert.composite import CompositeParams, SensorParams
     from samert.desk import NoDeskError, find_desk
     from samert.sample import SampleMaker, SampleParams
-    from samert.scene import LightSpec, Scene
+    from samert.scene import DeskPlane, LightSpec, Scene
 
     out = Path(out)
     real_root = Path(real_root)
@@ -129,9 +129,11 @@ def make_dataset(out: str | Path, real_root: str | Path, samples: int, seed: int
             continue
         lights = [LightSpec(tuple(rng.normal([0.2, 0.7, 0.6], 0.2)), (1.0, 0.95, 0.9),
                             float(rng.uniform(0.5, 0.9)))]
-        scene = Scene(made, int(rng.integers(2**31)), bg_id, insts, lights=lights,
-                      ambient=(float(rng.uniform(0.3, 0.5)),) * 3)
-        sample, _ = maker.make(scene, frame, (desk.normal, desk.offset), {"layout": "ucn"})
+        scene = Scene(sample_index=made, seed=int(rng.integers(2**31)), background_id=bg_id,
+                      intrinsics=frame.intrinsics, desk_plane=DeskPlane.of(desk), instances=insts,
+                      lights=lights, ambient=(float(rng.uniform(0.3, 0.5)),) * 3,
+                      background_info={"layout": "ucn"})
+        sample, _ = maker.make(scene, frame)
         index += 1
         if not any((inst.get("pixels_visible") or 0) >= 200 for inst in sample.instances):
             continue

@@ -30,6 +30,7 @@ from .backgrounds import BackgroundLibrary, analyse_library, import_backgrounds,
 from .config import JobConfig
 from .library import ModelEntry, load_library, split_models
 from .plan import sample_seed, shard_ranges
+from .scene import DeskPlane
 
 log = logging.getLogger(__name__)
 
@@ -112,14 +113,43 @@ def unusable_models(cfg: JobConfig, pool: list) -> dict[str, str]:
     """The models of ``pool`` a job cannot place (a broken URDF or mesh, no size range for its
     category...), each with its reason: left out of the job and recorded in the manifest, the same
     way in every worker. None usable is an InputError, before anything is written."""
-    from .placement import PlacementParams, ScenePlacer
+    from .placement import ScenePlacer
 
-    with ScenePlacer(pool, PlacementParams.from_config(cfg.placement)) as placer:
+    with ScenePlacer(pool, placement_params(cfg)) as placer:
         try:
             placer.prepared()
         except InputError as e:
             raise InputError(e.what, cfg.models.library) from None
         return dict(sorted(placer.excluded.items()))
+
+
+def placement_params(cfg: JobConfig):
+    """The job's ``samert.placement.PlacementParams``: its ``placement`` section, and its
+    ``distractors`` count and scale where it has distractors."""
+    from .placement import PlacementParams
+
+    extra = {}
+    if cfg.has_distractors:
+        extra = {"distractor_count": tuple(cfg.distractors.count),
+                 "distractor_size_factor": tuple(cfg.distractors.size_factor)}
+    return PlacementParams.from_config(cfg.placement, **extra)
+
+
+def usable_distractors(cfg: JobConfig) -> list:
+    """The job's distractors (``reart_data.distractors.DistractorEntry``), each prepared once here
+    so that a broken one is an InputError naming it before anything is written; [] without."""
+    if not cfg.has_distractors:
+        return []
+    from .distractors import load_distractors, prepare_distractor
+
+    entries = load_distractors(cfg.distractors.library)
+    params = placement_params(cfg)
+    for e in entries:
+        try:
+            prepare_distractor(e, params.distractor_size_factor, params)
+        except InputError as err:
+            raise InputError(f"distractor {e.id}: {err.what}", cfg.distractors.library) from None
+    return entries
 
 
 def prepare(cfg: JobConfig, progress: bool = True) -> dict:
@@ -155,10 +185,15 @@ def prepare(cfg: JobConfig, progress: bool = True) -> dict:
     content = {"models": {e.id: folder_digest(Path(e.urdf).parent) for e in pool},
                "backgrounds": {r.id: folder_digest(lib.root / r.path, r.to_dict())
                                for r in lib.records if r.id in set(usable)}}
+    distractors = usable_distractors(cfg)
+    if distractors:  # only then: a job without keeps its digest
+        content["distractors"] = {e.id: folder_digest(e.urdf.parent, {"diagonal_m": e.diagonal_m})
+                                  for e in distractors}
     return {
         "content": content,
         "content_digest": hashlib.sha256(json.dumps(content, sort_keys=True).encode()).hexdigest(),
         "models": [(e.id, e.category, str(e.urdf)) for e in pool],
+        "distractors": [(e.id, str(e.urdf), e.diagonal_m) for e in distractors],
         "background_root": str(lib.root),
         "background_ids": usable,
         "skipped": skipped,
@@ -188,12 +223,17 @@ class JobWorker:
         self.context = context
         self.out = Path(context["out"])
         self.library = BackgroundLibrary.open(context["background_root"])
-        from .placement import PlacementParams, ScenePlacer
+        from reart_data.distractors import DistractorEntry
+
+        from .placement import ScenePlacer
 
         self.maker = SampleMaker(sample_params(cfg))
         entries = [ModelEntry(id_, cat, Path(urdf)) for id_, cat, urdf in context["models"]]
-        self.placer = ScenePlacer(entries, PlacementParams.from_config(cfg.placement))
-        self.maker._models = {str(p.entry.urdf): p.model for p in self.placer.prepared()}  # share loads
+        distractors = [DistractorEntry(id_, Path(urdf), float(diag))
+                       for id_, urdf, diag in context.get("distractors", ())]
+        self.placer = ScenePlacer(entries, placement_params(cfg), distractors=distractors)
+        self.maker._models = {str(p.entry.urdf): p.model  # share loads
+                              for p in self.placer.prepared() + self.placer.prepared_distractors()}
         self._frames: dict[str, object] = {}
         self._desks: dict[str, object] = {}
         self._arrangement: tuple[int, object, str] | None = None  # (group start, scene, background id)
@@ -230,14 +270,14 @@ class JobWorker:
             scene, bg_id, why = self.scene(n, sample_seed(self.cfg, n), rng_range.start)
             times["physics"] += time.perf_counter() - t0
             rejected.update(why)
-            frame, desk = self.frame_and_desk(bg_id)
-            sample, t = self.maker.make(scene, frame, (desk.normal, desk.offset), {"name": frame.name})
+            frame, _ = self.frame_and_desk(bg_id)
+            sample, t = self.maker.make(scene, frame)
             from .placement import unseen_instances
 
             drop = unseen_instances(sample.labels, self.placer.params.min_visible_px)
             if drop:  # rendered again without them (docs/labels.md: "dropped")
                 kept = dataclasses.replace(scene, instances=[i for i in scene.instances if i.instance_id not in drop])
-                sample, t = self.maker.make(kept, frame, (desk.normal, desk.offset), {"name": frame.name})
+                sample, t = self.maker.make(kept, frame)
                 sample.labels["dropped"] = [{"id": k, "reason": v} for k, v in sorted(drop.items())]
             sample.labels["rejected"] = dict(sorted(why.items()))
             times.update(t)
@@ -245,8 +285,10 @@ class JobWorker:
 
     def scene(self, index: int, seed: int, shard_start: int):
         """The scene of sample ``index``: a settled arrangement (new for the first sample of its
-        group, else the group's re-placed on this sample's desk when it fits), lights, textures.
-        Returns the scene, its background id and the rejection counts of its placement."""
+        group, else the group's re-placed on this sample's desk when it fits), then, made with
+        ``dataclasses.replace``, the sample's index, seed, background (its camera, desk plane and
+        name), lights and textures. Returns the scene, its background id and the rejection counts
+        of its placement."""
         from .look import LightParams, sample_lights, sample_texture
         from .placement import PlacementError
 
@@ -283,14 +325,18 @@ class JobWorker:
             for reason, n in scene.stats.get("rejected", {}).items():
                 rejected[reason] += int(n)
             self._arrangement = (group, scene, bg_id)
-        scene.sample_index, scene.seed, scene.background_id = index, seed, bg_id
         lc = cfg.lights
-        scene.lights, scene.ambient = sample_lights(rng, LightParams(
+        lights, ambient = sample_lights(rng, LightParams(
             count=tuple(lc.count), intensity=tuple(lc.intensity), ambient=tuple(lc.ambient),
             color_jitter=lc.color_jitter))
         kinds = tuple(cfg.textures.kinds)
-        scene.textures = {inst.instance_id: sample_texture(rng, kinds) for inst in scene.instances
-                          if kinds and rng.random() < cfg.textures.probability}
+        textures = {inst.instance_id: sample_texture(rng, kinds) for inst in scene.instances  # not distractors
+                    if inst.kind == "articulated" and kinds and rng.random() < cfg.textures.probability}
+        frame, desk = self.frame_and_desk(bg_id)
+        scene = dataclasses.replace(
+            scene, sample_index=index, seed=seed, background_id=bg_id, intrinsics=frame.intrinsics,
+            desk_plane=DeskPlane.of(desk), background_info={"name": frame.name},
+            lights=lights, ambient=ambient, textures=textures)
         return scene, bg_id, rejected
 
     def replace(self, scene, from_id: str, to_id: str, rng: np.random.Generator):
@@ -298,8 +344,6 @@ class JobWorker:
         and spot), or None if some instance finds no spot inside that desk's free region clear of
         the others. Every instance rests on the desk alone (placement rejects any that rests on
         another), so a settled pose turned about the plane normal and shifted stays at rest."""
-        import copy
-
         import shapely
         from shapely import affinity
 
@@ -308,16 +352,16 @@ class JobWorker:
         _, desk_a = self.frame_and_desk(from_id)
         _, desk_b = self.frame_and_desk(to_id)
         T_a_cam = invert(desk_a.T_cam_desk)
-        prepared = {p.entry.id: p for p in self.placer.prepared()}
+        prepared = {("articulated", p.entry.id): p for p in self.placer.prepared()}
+        prepared |= {("distractor", p.entry.id): p for p in self.placer.prepared_distractors()}
         gap = self.placer.params.gap_m
         free = desk_b.free_region(gap)
         if free.is_empty:
             return None
-        out = copy.deepcopy(scene)
-        placed = []
-        for inst in out.instances:
-            prep = prepared[inst.model_id]
-            pts = apply(T_a_cam @ inst.T_cam_model, prep.collision_points(inst.joint_state, inst.scale))
+        placed, moved_instances = [], []
+        for inst in scene.instances:
+            prep = prepared[inst.kind, inst.model_id]
+            pts = apply(T_a_cam @ inst.T_cam_model, prep.collision_points(inst.joint_state, inst.m_per_unit))
             foot = shapely.MultiPoint(pts[:, :2]).convex_hull
             center = np.asarray(foot.centroid.coords[0])
             for spot in desk_b.sample_free(20, gap, rng):
@@ -331,11 +375,9 @@ class JobWorker:
             placed.append(moved)
             G = make_T(axis_angle([0, 0, 1], yaw))
             G[:2, 3] = spot - G[:2, :2] @ center
-            T = desk_b.T_cam_desk @ G @ T_a_cam
-            inst.T_cam_model = T @ inst.T_cam_model
-            inst.T_cam_link = {n: T @ L for n, L in inst.T_cam_link.items()}
-        out.stats = dict(out.stats, replaced_from=from_id)
-        return out
+            moved_instances.append(inst.moved(desk_b.T_cam_desk @ G @ T_a_cam))
+        return dataclasses.replace(scene, instances=moved_instances, intrinsics=desk_b.intrinsics,
+                                   desk_plane=DeskPlane.of(desk_b), stats=dict(scene.stats, replaced_from=from_id))
 
 
 def sample_params(cfg: JobConfig):
@@ -348,5 +390,6 @@ def sample_params(cfg: JobConfig):
         sensor=SensorParams(enabled=n.enabled, sigma_m=n.sigma_m, sigma_per_m2=n.sigma_per_m2,
                             edge_drop=n.edge_drop, dropout=n.dropout),
         brightness_match=cfg.composite.brightness_match,
+        distractors=cfg.has_distractors,
     )
 

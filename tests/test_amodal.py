@@ -9,6 +9,7 @@ format docs (``docs/bop_datasets_format.md`` of the BOP toolkit: JSON per scene,
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from pathlib import Path
 
@@ -57,12 +58,10 @@ def build_amodal_dataset(real: Path, out: Path) -> tuple[Path, list]:
         instances = []
         for iid, (urdf, xy, yaw, size, q) in enumerate(layout, 1):
             inst = place(maker, urdf, desk, xy, yaw, size, q, iid)
-            inst.model_id = Path(urdf).parent.name  # the library id
-            inst.category = inst.model_id.split("_")[0]
-            instances.append(inst)
-        scene = scene_of(instances, seed=i)
-        scene.sample_index = i
-        samples.append(maker.make(scene, frame, (desk.normal, desk.offset))[0])
+            model_id = Path(urdf).parent.name  # the library id
+            instances.append(dataclasses.replace(inst, model_id=model_id, category=model_id.split("_")[0]))
+        scene = scene_of(instances, frame, desk, seed=i, index=i)
+        samples.append(maker.make(scene, frame)[0])
         scenes.append(scene)
     entry = write_shard(out / "000000.tar", samples)
     save_manifest(out, {"shards": [entry], "counts": {"samples": len(samples)},
@@ -78,7 +77,7 @@ def amodal_data(real_data, tmp_path_factory):
 def test_hidden_instance_amodal_mask_is_its_silhouette_alone(amodal_data):
     dataset, [(maker, frame, scenes)] = amodal_data
     samples = list(iter_samples(dataset))
-    renderer = maker.renderer(frame)
+    renderer = maker.renderer(frame.intrinsics)
     s, scene = samples[0], scenes[0]
     box, stapler = s.instances
     # The stapler stands in front of the box and hides part of it.

@@ -49,7 +49,10 @@ def _index() -> list[dict]:
 
 @pytest.fixture(scope="module")
 def models() -> dict[str, tuple[dict, ArticulatedModel]]:
-    return {e["id"]: (e, ArticulatedModel.from_urdf(MODELS / e["urdf"])) for e in _index()}
+    """The procedural models (the real-scan ones, ``source: real scan ...``, are tested by
+    tests/test_assets_scans.py: textured, real sizes, joints from FAOM's refine)."""
+    return {e["id"]: (e, ArticulatedModel.from_urdf(MODELS / e["urdf"])) for e in _index()
+            if e["source"].startswith("synthetic")}
 
 
 def test_index_covers_every_category():
@@ -99,7 +102,7 @@ def test_metric_size_and_limits(models):
     for model_id, (entry, model) in models.items():
         lo, hi = SIZES[entry["category"]].bundled
         ext = model.object_norm.extents
-        assert lo <= model.object_norm.scale <= hi, f"{model_id}: diagonal {model.object_norm.scale:.3f} m"
+        assert lo <= model.object_norm.diagonal <= hi, f"{model_id}: diagonal {model.object_norm.diagonal:.3f} m"
         for name in model.movable_joints:
             j = model.joints[name]
             assert j.lower is not None and j.upper is not None

@@ -137,9 +137,9 @@ def test_one_table_of_sizes(category):
     from samert.config import JobConfig
     from samert.placement import PlacementParams
 
-    job = {k: tuple(v) for k, v in JobConfig().placement.scale_m.items()}
+    job = {k: tuple(v) for k, v in JobConfig().placement.size_m.items()}
     placer = PlacementParams()
-    assert job == dict(placer.scale_m) == PLACED_SIZE_M
+    assert job == dict(placer.size_m) == PLACED_SIZE_M
     # a laptop is placed at the same size whichever way the placer is made
     want = SIZES[category].placed or SIZES["default"].placed
     from_job = PlacementParams.from_config(JobConfig().placement)

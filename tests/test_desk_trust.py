@@ -255,7 +255,7 @@ def test_a_job_on_top_down_frames_with_desk_parameters(original, real_data: Path
         "seed": 3, "images": 2, "shard_size": 2,
         "models": {"library": str(real_data / "articulated"), "categories": ["stapler", "box"], "split": "all"},
         "backgrounds": {"library": str(root)},
-        "placement": {"objects_per_image": [1, 2], "scale_m": {"default": [0.12, 0.2]},
+        "placement": {"objects_per_image": [1, 2], "size_m": {"default": [0.12, 0.2]},
                       "images_per_arrangement": 2},
         "noise": {"enabled": False},
     }

@@ -38,7 +38,7 @@ def _base(real_data: Path) -> dict:
         "models": {"library": str(real_data / "articulated"), "categories": ["stapler", "box"], "split": "all"},
         "backgrounds": {"library": str(real_data / "backgrounds" / "ucn_tabletop"), "layout": "ucn",
                         "ids": ["ucn_tabletop_000000"]},
-        "placement": {"objects_per_image": [1, 2], "scale_m": {"default": [0.12, 0.2]},
+        "placement": {"objects_per_image": [1, 2], "size_m": {"default": [0.12, 0.2]},
                       "images_per_arrangement": 2, "max_tries": 20},
         "lights": {"count": [1, 2], "intensity": [0.4, 0.9]},
         "textures": {"probability": 0.3, "kinds": ["flat", "checker"]},

@@ -25,7 +25,7 @@ def _config(tmp_path: Path, real_data: Path, **over) -> Path:
                    "split": "all"},
         "backgrounds": {"library": str(real_data / "backgrounds" / "ucn_tabletop"), "layout": "ucn",
                         "ids": ["ucn_tabletop_000000", "ucn_tabletop_000003"]},
-        "placement": {"objects_per_image": [2, 3], "scale_m": {"default": [0.12, 0.22]}, "images_per_arrangement": 2},
+        "placement": {"objects_per_image": [2, 3], "size_m": {"default": [0.12, 0.22]}, "images_per_arrangement": 2},
         "noise": {"enabled": False},
     }
     for k, v in over.items():

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import copy
+import dataclasses
 import json
 import math
 from pathlib import Path
@@ -191,11 +192,9 @@ def build_dataset(real: Path, out: Path) -> Path:
         instances = []
         for iid, (urdf, dxy, yaw, size, q) in enumerate(layout, 1):
             inst = place(maker, urdf, desk, c + dxy, yaw, size, q, iid)
-            inst.category = "box" if urdf == box else "stapler"
-            instances.append(inst)
-        scene = scene_of(instances, seed=i)
-        scene.sample_index = i
-        samples.append(maker.make(scene, frame, (desk.normal, desk.offset))[0])
+            instances.append(dataclasses.replace(inst, category="box" if urdf == box else "stapler"))
+        scene = scene_of(instances, frame, desk, seed=i, index=i)
+        samples.append(maker.make(scene, frame)[0])
     entry = write_shard(out / "000000.tar", samples)
     save_manifest(out, {"shards": [entry], "counts": {"samples": len(samples)}})
     return out

@@ -188,7 +188,7 @@ def test_revolute_joint_rotates_child_about_urdf_axis(models, name, joint, limit
     moved = {**rest, joint: q}
     point, direction = axis_line_from_file(model, joint, rest)
     R = Rotation.from_rotvec(direction * (q - rest[joint])).as_matrix()
-    scale = model.object_norm.scale
+    scale = model.object_norm.diagonal
     for link in subtree(model, j.child):  # the child and everything it carries
         if not model.links[link].has_geometry:
             continue

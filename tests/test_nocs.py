@@ -29,7 +29,7 @@ def models(real_data: Path, tmp_path_factory) -> dict[str, ArticulatedModel]:
 def test_definition_on_a_known_box():
     points = np.array([[0.0, 0.0, 0.0], [3.0, 4.0, 0.0], [1.0, 1.0, 0.0]])
     norm = NocsNorm.from_points(points)
-    assert norm.scale == 5.0 and norm.norm_factor == 0.2
+    assert norm.diagonal == 5.0 and norm.norm_factor == 0.2
     np.testing.assert_array_equal(norm.center, [1.5, 2.0, 0.0])
     np.testing.assert_allclose(norm.to_nocs(points), [[0.2, 0.1, 0.5], [0.8, 0.9, 0.5], [0.4, 0.3, 0.5]])
     np.testing.assert_allclose(norm.nocs_bounds, [[0.2, 0.1, 0.5], [0.8, 0.9, 0.5]])

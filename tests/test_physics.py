@@ -3,6 +3,7 @@ desks checked on the visual meshes without the physics engine, determinism, bad 
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from pathlib import Path
 
@@ -182,7 +183,7 @@ def entries(real_data) -> list[ModelEntry]:
 
 @pytest.fixture(scope="module")
 def placer(entries):
-    with ScenePlacer(entries, PlacementParams(scale_m=SCALES, decomposition=FAST)) as p:
+    with ScenePlacer(entries, PlacementParams(size_m=SCALES, decomposition=FAST)) as p:
         p.prepared()
         yield p
 
@@ -216,15 +217,15 @@ def test_real_scenes_rest_on_the_desk_without_interpenetration(placer, scenes):
             model = models[inst.model_id]
             assert set(inst.T_cam_link) == set(model.links)
             assert set(inst.joint_state) == set(model.movable_joints)
-            lo, hi = placer.params.scale_m[inst.category]
-            assert lo - 1e-9 <= inst.scale * model.object_norm.scale <= hi + 1e-9
+            lo, hi = placer.params.size_m[inst.category]
+            assert lo - 1e-9 <= inst.m_per_unit * model.object_norm.diagonal <= hi + 1e-9
             for T in (inst.T_cam_model, *inst.T_cam_link.values()):   # rigid
                 np.testing.assert_allclose(T[:3, :3] @ T[:3, :3].T, np.eye(3), atol=1e-6)
             # recorded link poses agree with the model's kinematics at the recorded state
             poses = model.link_poses(inst.joint_state)
             for n, T in inst.T_cam_link.items():
                 want = poses[n].copy()
-                want[:3, 3] *= inst.scale
+                want[:3, 3] *= inst.m_per_unit
                 np.testing.assert_allclose(T, inst.T_cam_model @ want, atol=1e-5)
         # the round trip through the Scene record keeps everything
         again = Scene.from_dict(json.loads(json.dumps(scene.to_dict())))
@@ -258,23 +259,23 @@ def test_the_check_finds_floating_and_interpenetration(placer, scenes):
     up = np.asarray(desk.T_cam_desk)[:3, 2]   # desk normal in the camera frame
 
     def moved(inst: PlacedInstance, d: np.ndarray) -> PlacedInstance:
-        T = make_T(t=d)
-        return PlacedInstance(inst.instance_id, inst.model_id, inst.urdf_path, inst.category, inst.scale,
-                              inst.joint_state, T @ inst.T_cam_model,
-                              {k: T @ v for k, v in inst.T_cam_link.items()})
+        return inst.moved(make_T(t=d))
+
+    def only(*instances) -> Scene:
+        return dataclasses.replace(scene, instances=instances)
 
     a, b = scene.instances[:2]
-    base = check_scene(Scene(0, 0, "x", [a]), desk, models).instances[0].float_m
-    lifted = check_scene(Scene(0, 0, "x", [moved(a, 0.010 * up)]), desk, models).instances[0]
+    base = check_scene(only(a), desk, models).instances[0].float_m
+    lifted = check_scene(only(moved(a, 0.010 * up)), desk, models).instances[0]
     assert lifted.float_m == pytest.approx(base + 0.010, abs=1e-6)
-    sunk = check_scene(Scene(0, 0, "x", [moved(a, -0.005 * up)]), desk, models).instances[0]
+    sunk = check_scene(only(moved(a, -0.005 * up)), desk, models).instances[0]
     assert sunk.float_m == 0.0 and sunk.desk_penetration_m == pytest.approx(0.005 - base, abs=1e-6)
     # push b into a: along the line between their centres until the meshes overlap
     ca, cb = a.T_cam_model[:3, 3], b.T_cam_model[:3, 3]
     d = (ca - cb) - np.dot(ca - cb, up) * up
     step = d / np.linalg.norm(d) * 0.005
     for k in range(1, 120):
-        check = check_scene(Scene(0, 0, "x", [a, moved(b, k * step)]), desk, models)
+        check = check_scene(only(a, moved(b, k * step)), desk, models)
         if check.pair_penetration_m[(a.instance_id, b.instance_id)] > 0.002:
             break
     else:
@@ -303,7 +304,7 @@ def test_penetration_depth_of_known_shapes():
 # ---------------------------------------------------------------------------------- bad input
 
 def test_model_too_big_is_skipped_with_its_name(entries, desks):
-    params = PlacementParams(scale_m={**SCALES, "laptop": (3.0, 4.0)}, decomposition=FAST,
+    params = PlacementParams(size_m={**SCALES, "laptop": (3.0, 4.0)}, decomposition=FAST,
                              objects_per_image=(3, 3))
     with ScenePlacer(entries, params) as p:
         scene = p.place(desks[0], seed=1)
@@ -319,7 +320,7 @@ def test_desk_without_room_names_the_frame(entries, desks):
     full = Desk("full_desk", d.normal, d.offset, d.T_cam_desk, d.support, [wall])
     tiny = Desk("tiny_desk", d.normal, d.offset, d.T_cam_desk,
                 Polygon([(0, 0), (0.04, 0), (0.04, 0.04), (0, 0.04)]))
-    with ScenePlacer(entries, PlacementParams(scale_m=SCALES, decomposition=FAST)) as p:
+    with ScenePlacer(entries, PlacementParams(size_m=SCALES, decomposition=FAST)) as p:
         with pytest.raises(PlacementError, match="full_desk: no free room"):
             p.place(full, seed=0)
         with pytest.raises(PlacementError, match="tiny_desk: no model fits") as err:
@@ -336,7 +337,7 @@ def test_unusable_models_are_left_out_with_a_reason(entries, tmp_path):
                    "<child link='missing'/></joint></robot>")
     models = [*entries[:1], ModelEntry("broken", "stapler", bad), ModelEntry("fridge", "refrigerator",
                                                                                entries[0].urdf)]
-    with ScenePlacer(models, PlacementParams(scale_m=SCALES, decomposition=FAST)) as p:
+    with ScenePlacer(models, PlacementParams(size_m=SCALES, decomposition=FAST)) as p:
         assert [m.entry.id for m in p.prepared()] == [entries[0].id]
     assert "missing" in p.excluded["broken"]
     assert "no size range for category 'refrigerator'" in p.excluded["fridge"]
@@ -345,7 +346,7 @@ def test_unusable_models_are_left_out_with_a_reason(entries, tmp_path):
 def test_a_ten_centimetre_stapler_is_stable(entries):
     """Small instances at 1/240 s: lands, settles well before the cap, nothing sinks."""
     stapler = next(e for e in entries if e.category == "stapler")
-    prep = prepare_model(stapler, PlacementParams(scale_m=SCALES, decomposition=FAST))
+    prep = prepare_model(stapler, PlacementParams(size_m=SCALES, decomposition=FAST))
     scale = 0.10 / prep.diagonal
     with PhysicsWorld() as world:
         for k, q in enumerate(({}, {n: prep.model.joints[n].upper for n in prep.model.movable_joints})):
@@ -378,5 +379,5 @@ def test_job_config_placement_drives_the_placer(desks):
             check = check_scene(scene, desks[seed], models)
             assert not check.faults(), check.faults()
             for inst in scene.instances:
-                lo, hi = cfg.scale_m[inst.category]
-                assert lo - 1e-9 <= inst.scale * models[inst.model_id].object_norm.scale <= hi + 1e-9
+                lo, hi = cfg.size_m[inst.category]
+                assert lo - 1e-9 <= inst.m_per_unit * models[inst.model_id].object_norm.diagonal <= hi + 1e-9

@@ -48,7 +48,7 @@ def _cfg_dict(real_data: Path, **over) -> dict:
                    "split": "all"},
         "backgrounds": {"library": str(real_data / "backgrounds" / "ucn_tabletop"), "layout": "ucn",
                         "ids": UCN_IDS},
-        "placement": {"objects_per_image": [2, 3], "scale_m": {"default": [0.12, 0.22]},
+        "placement": {"objects_per_image": [2, 3], "size_m": {"default": [0.12, 0.22]},
                       "images_per_arrangement": 2},
         "noise": {"enabled": False},
     }
@@ -538,7 +538,7 @@ def test_item8_no_progress_bars_off_a_terminal_and_one_line_for_no_desk(real_dat
 # ------------------------------------------------------- 16: settling anew is a new arrangement
 def test_item16_settled_anew_is_not_the_first_arrangement_again(real_data, tmp_path):
     path = _config(tmp_path, real_data, images=4, shard_size=4, backgrounds={"ids": UCN_IDS[:1]},
-                   placement={"objects_per_image": [6, 6], "scale_m": {"default": [0.28, 0.34]},
+                   placement={"objects_per_image": [6, 6], "size_m": {"default": [0.28, 0.34]},
                               "images_per_arrangement": 4})
     out = tmp_path / "out"
     generate(load_config(path), out, workers=1, progress=False)

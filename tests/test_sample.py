@@ -17,7 +17,7 @@ from reart_data.validate import validate
 from samert.composite import CompositeParams, SensorParams
 from samert.desk import find_desk
 from samert.sample import SampleMaker, SampleParams
-from samert.scene import LightSpec, PlacedInstance, Scene
+from samert.scene import DeskPlane, LightSpec, PlacedInstance, Scene
 
 
 @pytest.fixture(scope="module")
@@ -83,8 +83,10 @@ def place(maker: SampleMaker, urdf: str, desk, xy, yaw: float, size_m: float, q:
                           {n: T_cam_model @ scale_T(T, scale) for n, T in poses.items()})
 
 
-def scene_of(instances, seed=3) -> Scene:
-    return Scene(0, seed, "ucn/000000", instances,
+def scene_of(instances, frame, desk=None, seed=3, index=0) -> Scene:
+    """A scene over ``frame`` (its camera) on ``desk`` (its plane; None: no desk plane)."""
+    return Scene(sample_index=index, seed=seed, background_id="ucn/000000", intrinsics=frame.intrinsics,
+                 desk_plane=None if desk is None else DeskPlane.of(desk), instances=instances,
                  lights=[LightSpec((0.2, 0.7, 0.6), (1, 0.95, 0.9), 0.8)], ambient=(0.4, 0.4, 0.4))
 
 
@@ -101,9 +103,7 @@ def test_samples_validate_and_a_corrupted_label_fails(background, stapler, tmp_p
         model = maker.model(stapler)
         joint = model.movable_joints[0]
         inst = place(maker, stapler, desk, c + [dx, 0.02 * i], yaw, 0.16, {joint: open_}, 1)
-        scene = scene_of([inst], seed=i)
-        scene.sample_index = i
-        sample, _ = maker.make(scene, frame, (desk.normal, desk.offset))
+        sample, _ = maker.make(scene_of([inst], frame, desk, seed=i, index=i), frame)
         samples.append(sample)
     out = tmp_path / "ds"
     entry = write_shard(out / "000000.tar", samples)
@@ -138,9 +138,9 @@ def test_real_object_in_front_hides_the_model(background, stapler):
     maker = SampleMaker(exact_params(shadows=False))
     model = maker.model(stapler)
     inst = place(maker, stapler, desk, xy, 0.5, max(0.2, ob.height * 2.5), {model.movable_joints[0]: 0.6}, 1)
-    scene = scene_of([inst])
-    sample, _ = maker.make(scene, frame, (desk.normal, desk.offset))
-    render = maker.renderer(frame).render(maker.render_items(scene))
+    scene = scene_of([inst], frame, desk)
+    sample, _ = maker.make(scene, frame)
+    render = maker.renderer(scene.intrinsics).render(maker.render_items(scene))
     drawn = render.instance_id > 0
     visible = sample.instance > 0
     hidden = drawn & ~visible
@@ -167,7 +167,8 @@ def test_reader_names_the_bad_file(background, stapler, tmp_path):
     inst = place(maker, stapler, desk, c, 0.0, 0.15, {model.movable_joints[0]: 0.1}, 1)
     samples = []
     for i in range(2):
-        s, _ = maker.make(Scene(i, i, "ucn/000000", [inst]), frame, None)
+        s, _ = maker.make(Scene(sample_index=i, seed=i, background_id="ucn/000000",
+                                intrinsics=frame.intrinsics, instances=[inst]), frame)
         s.key = f"{i:08d}"
         samples.append(s)
     path = tmp_path / "000000.tar"
@@ -212,7 +213,7 @@ def test_same_scene_same_bytes(background, stapler):
         maker = SampleMaker(SampleParams())  # sensor model on: its noise is seeded by the scene
         model = maker.model(stapler)
         inst = place(maker, stapler, desk, c, 0.7, 0.15, {model.movable_joints[0]: 0.3}, 1)
-        sample, _ = maker.make(scene_of([inst], seed=11), frame, (desk.normal, desk.offset))
+        sample, _ = maker.make(scene_of([inst], frame, desk, seed=11), frame)
         out.append(encode_sample(sample))
     assert out[0].keys() == out[1].keys()
     for k in out[0]:

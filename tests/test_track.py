@@ -76,7 +76,7 @@ def semi_real(real_root: str, model_path: str = str(BOX), joint_change: bool = F
     from reart_data.rgbd import list_frames, load_frame
     from reart_data.transforms import apply, invert, make_T
     from samert.sample import SampleMaker, SampleParams
-    from samert.scene import LightSpec, PlacedInstance, Scene
+    from samert.scene import DeskPlane, LightSpec, PlacedInstance, Scene
 
     paths = list_frames(Path(real_root) / SEQ, "7scenes")[::STRIDE][:n_frames]
     real = [load_frame(p, "7scenes") for p in paths]
@@ -120,8 +120,10 @@ def semi_real(real_root: str, model_path: str = str(BOX), joint_change: bool = F
         R = invert(f.T_world_cam) @ T_w0
         n = R[:3, :3] @ n0
         d = d0 - float(n @ R[:3, 3])
-        scene = Scene(i, 1000 + i, f.name, [inst], [LightSpec((0.3, 0.6, 1.0), (1, 1, 1), 0.8)])
-        sample, _ = maker.make(scene, f, (n, d))
+        scene = Scene(sample_index=i, seed=1000 + i, background_id=f.name, intrinsics=f.intrinsics,
+                      desk_plane=DeskPlane(n, d), instances=[inst],
+                      lights=[LightSpec((0.3, 0.6, 1.0), (1, 1, 1), 0.8)])
+        sample, _ = maker.make(scene, f)
         if i == 0:
             sample0 = sample
         out.frames.append(RGBDFrame(sample.rgb, sample.depth, f.intrinsics, f.name))

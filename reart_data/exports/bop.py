@@ -11,6 +11,12 @@ for the whole object). The PLY is the model at exactly ``size_mm`` (vertices x `
 less than 0.5 mm over the diagonal and is kept, exact, in ``scene_gt_reart.json``. Whole objects
 are meshed at the rest state (rigid only there: use ``parts`` for articulated poses).
 
+Distractors (the samples' rigid ``distractors``) are objects too, numbered from the distractor
+library (sorted by id, from 1): ``obj_id = distractor_number * 10**7 + 99 * 10**5 + size code``
+(part slot 99, which no articulated part uses), posed by ``T_cam_model``, with ``"kind":
+"distractor"`` and category ``distractor`` in ``objects.json`` and ``"kind": "distractor"`` in
+``scene_gt_reart.json``; ``include_distractors=False`` leaves them out (no gt, no mask).
+
 Layout: ``OUT/models/obj_XXXXXX.ply`` (mm, binary PLY with normals), ``models_info.json``
 (diameter = largest vertex distance, min / size of the vertex box, mm), ``objects.json`` (obj_id ->
 model, link, size), and ``OUT/<split>/<scene:06d>/`` with ``scene_camera.json``, ``scene_gt.json``,
@@ -43,6 +49,7 @@ log = logging.getLogger(__name__)
 
 _U16 = 65535
 SIZE_STEP_MM = 0.1  # object sizes (rest diagonals) are binned to this: part of the obj_id
+DISTRACTOR_SLOT = 99  # the part slot of distractor obj_ids (articulated part ids stay below it)
 
 
 def bop_box(x0: int, y0: int, x1: int, y1: int) -> list[int]:
@@ -103,20 +110,46 @@ def diameter(points: np.ndarray) -> float:
 class _Objects:
     """Stable obj_ids from the library (see the module docstring) and the per-object files."""
 
-    def __init__(self, library: list[ModelEntry], out: Path):
+    def __init__(self, library: list[ModelEntry], out: Path, distractors=None):
         self.number = {e.id: i for i, e in enumerate(library, 1)}
         self.entries = {e.id: e for e in library}
+        self.distractors = distractors  # () -> the distractor library's ModelEntry list, loaded on first use
+        self.d_entries: dict[str, ModelEntry] | None = None
         self.out = out
-        self.models: dict[str, object] = {}
+        self.models: dict[tuple[str, str], object] = {}
         self.info: dict[int, dict] = {}
         self.objects: dict[int, dict] = {}
 
-    def model(self, model_id: str):
+    def model(self, model_id: str, kind: str = "articulated"):
         from ..model import ArticulatedModel
 
-        if model_id not in self.models:
-            self.models[model_id] = ArticulatedModel.from_urdf(self.entries[model_id].urdf)
-        return self.models[model_id]
+        key = (kind, model_id)
+        if key not in self.models:
+            entries = self.entries if kind == "articulated" else self.d_entries
+            self.models[key] = ArticulatedModel.from_urdf(entries[model_id].urdf)
+        return self.models[key]
+
+    def get_distractor(self, d: dict) -> int:
+        """The obj_id of a distractor label entry (see the module docstring); writes its PLY once."""
+        if self.d_entries is None:
+            if self.distractors is None:
+                raise InputError("the samples hold distractors but the dataset names no distractor library: "
+                                 "pass --distractor-library DIR, or --no-distractors")
+            self.d_entries = {e.id: e for e in self.distractors()}
+        mid = d["model_id"]
+        if mid not in self.d_entries:
+            raise InputError(f"distractor {mid!r} is not in the distractor library (pass the one the data was "
+                             "made from)")
+        number = sorted(self.d_entries).index(mid) + 1
+        size = int(round(float(d["size_m"]) * 1000.0 / SIZE_STEP_MM))
+        if not 1 <= size < 10**5:
+            raise InputError(f"distractor {mid}: size {size * SIZE_STEP_MM:.1f} mm outside the obj_id scheme")
+        oid = number * 10**7 + DISTRACTOR_SLOT * 10**5 + size
+        if oid not in self.objects:
+            diag = float(self.model(mid, "distractor").object_norm.diagonal)
+            self._write(oid, mid, None, size * SIZE_STEP_MM / 1000.0 / diag, size * SIZE_STEP_MM, "distractor")
+            self.objects[oid] |= {"model_number": number, "category": "distractor", "kind": "distractor"}
+        return oid
 
     def get(self, inst: dict, part: dict | None) -> int:
         """The obj_id of an instance (``part`` None) or of one of its parts; writes its PLY once."""
@@ -126,19 +159,20 @@ class _Objects:
         diag = float(inst["naocs"]["diagonal"])
         size = int(round(float(inst["scale"]) * diag * 1000.0 / SIZE_STEP_MM))  # in SIZE_STEP_MM
         part_id = 0 if part is None else int(part["part_id"])
-        if not (1 <= size < 10**5 and part_id < 100):
+        if not (1 <= size < 10**5 and part_id < DISTRACTOR_SLOT):
             raise InputError(f"model {mid}: size {size * SIZE_STEP_MM:.1f} mm or part id {part_id} outside the "
-                             "obj_id scheme (0.1 mm .. 10 m, part ids < 100)")
+                             f"obj_id scheme (0.1 mm .. 10 m, part ids < {DISTRACTOR_SLOT})")
         oid = self.number[mid] * 10**7 + part_id * 10**5 + size
         if oid not in self.objects:
             self._write(oid, mid, part, size * SIZE_STEP_MM / 1000.0 / diag, size * SIZE_STEP_MM)
             self.objects[oid]["category"] = inst["category"]
         return oid
 
-    def _write(self, oid: int, model_id: str, part: dict | None, scale: float, size_mm: float) -> None:
+    def _write(self, oid: int, model_id: str, part: dict | None, scale: float, size_mm: float,
+               kind: str = "articulated") -> None:
         import trimesh
 
-        model = self.model(model_id)
+        model = self.model(model_id, kind)
         links = model.parts if part is None else (part["link"],)
         meshes = []
         for link in links:
@@ -154,7 +188,7 @@ class _Objects:
         lo, hi = v.min(axis=0), v.max(axis=0)
         self.info[oid] = {"diameter": diameter(v), "min_x": lo[0], "min_y": lo[1], "min_z": lo[2],
                           "size_x": hi[0] - lo[0], "size_y": hi[1] - lo[1], "size_z": hi[2] - lo[2]}
-        self.objects[oid] = {"model_id": model_id, "model_number": self.number[model_id],
+        self.objects[oid] = {"model_id": model_id, "model_number": self.number.get(model_id),
                              "size_mm": round(size_mm, 1),
                              "scale": scale, "link": None if part is None else part["link"],
                              "part_id": None if part is None else part["part_id"],
@@ -191,8 +225,9 @@ class _Scene:
             atomic_write_text(self.folder / f"{name}.json", bop_json(round_floats(doc, 9)))
 
 
-def _gt_entries(sample: Sample, objects: _Objects, parts: bool):
-    """Per BOP object of a sample: (obj_id, T_cam_obj, visible mask, label entry, instance, part)."""
+def _gt_entries(sample: Sample, objects: _Objects, parts: bool, distractors: bool = True):
+    """Per BOP object of a sample: (obj_id, T_cam_obj, visible mask, label entry, instance, part);
+    the distractors (whole, rigid) after the instances when ``distractors``."""
     for inst in sample.instances:
         if "mask_all" not in inst:
             raise InputError(f"sample {sample.key} has no amodal masks (made before they were stored): "
@@ -204,6 +239,8 @@ def _gt_entries(sample: Sample, objects: _Objects, parts: bool):
         for p in inst["parts"]:
             yield (objects.get(inst, p), np.asarray(p["T_cam_link"], float), m & (sample.part == p["part_id"]),
                    p, inst, p)
+    for d in sample.distractors if distractors else ():
+        yield objects.get_distractor(d), np.asarray(d["T_cam_model"], float), sample.instance == d["id"], d, d, None
 
 
 def gt_info(entry: dict, visible: np.ndarray, valid: np.ndarray) -> dict:
@@ -232,14 +269,33 @@ def library_of(dataset: Path, library: str | Path | None) -> tuple[Path, list[Mo
     return Path(library).resolve(), load_library(library)
 
 
+def distractor_entries(dataset: Path, library: str | Path | None):
+    """A loader of the distractor library of a dataset (``library``, else the one its manifest's
+    config names), or None when there is none (an error only if a sample holds distractors)."""
+    if library is None and Path(dataset).is_dir():
+        library = (load_manifest(dataset).get("config", {}).get("distractors") or {}).get("library") or None
+    if library is None:
+        return None
+
+    def load() -> list[ModelEntry]:
+        from ..distractors import load_distractors
+
+        return [e.model_entry() for e in load_distractors(library)]
+
+    return load
+
+
 def export_bop(dataset: str | Path, out: str | Path, *, parts: bool = False, split: str = "train",
                depth_scale: float = 1.0, scene_size: int = 1000, library: str | Path | None = None,
+               include_distractors: bool = True, distractor_library: str | Path | None = None,
                force: bool = False, progress: bool = False) -> dict:
     """Write the BOP export of a dataset folder (or shard) to ``out``; return counts.
 
     ``depth_scale``: millimetres per depth unit (BOP's meaning; 1.0 keeps our millimetres exactly,
     0.1 gives 0.1 mm steps up to 6.5 m). ``scene_size``: images per scene folder. ``library``: the
     model library the data was made from (default: the one the manifest names).
+    ``include_distractors``: the samples' distractors are objects too (module docstring), from
+    ``distractor_library`` (default: the one the manifest's config names); False leaves them out.
     """
     dataset = Path(dataset)
     if not (math.isfinite(depth_scale) and depth_scale > 0):
@@ -248,10 +304,11 @@ def export_bop(dataset: str | Path, out: str | Path, *, parts: bool = False, spl
         raise InputError("scene_size must be >= 1 and split a plain folder name")
     lib, entries = library_of(dataset, library)
     info = {"format": "bop", "source": str(dataset), "parts": parts, "split": split,
-            "depth_scale": depth_scale, "scene_size": scene_size, "library": str(lib)}
-    n_images = n_gt = 0
+            "depth_scale": depth_scale, "scene_size": scene_size, "library": str(lib),
+            "distractors": include_distractors}
+    n_images = n_gt = n_dis = 0
     with staged_output(out, force, info, dataset) as tmp:
-        objects = _Objects(entries, tmp)
+        objects = _Objects(entries, tmp, distractor_entries(dataset, distractor_library))
         scene: _Scene | None = None
         for sample in samples_with_progress(dataset, progress, "export bop"):
             scene_id, im_id = divmod(n_images, scene_size)
@@ -269,7 +326,8 @@ def export_bop(dataset: str | Path, out: str | Path, *, parts: bool = False, spl
             depth_png, valid = _depth_units(sample.depth, depth_scale, sample.key)
             atomic_write_bytes(scene.folder / "depth" / f"{im_id:06d}.png", depth_png)
             gts, infos, extra = [], [], []
-            for gt_id, (oid, T, mask, entry, inst, part) in enumerate(_gt_entries(sample, objects, parts)):
+            gt_rows = _gt_entries(sample, objects, parts, include_distractors)
+            for gt_id, (oid, T, mask, entry, inst, part) in enumerate(gt_rows):
                 name = f"{im_id:06d}_{gt_id:06d}.png"
                 atomic_write_bytes(scene.folder / "mask_visib" / name, encode_mask_png(mask))
                 atomic_write_bytes(scene.folder / "mask" / name, encode_mask_png(rle_decode(entry["mask_all"])))
@@ -278,6 +336,9 @@ def export_bop(dataset: str | Path, out: str | Path, *, parts: bool = False, spl
                 infos.append(gt_info(entry, mask, valid))
                 extra.append({"instance_id": inst["id"], "model_id": inst["model_id"],
                               "link": None if part is None else part["link"], "scale": float(inst["scale"])})
+                if inst.get("kind") == "distractor":
+                    extra[-1]["kind"] = "distractor"
+                    n_dis += 1
             scene.reart[sid] = extra
             n_gt += len(gts)
             scene.gt[sid], scene.gt_info[sid] = gts, infos
@@ -288,6 +349,6 @@ def export_bop(dataset: str | Path, out: str | Path, *, parts: bool = False, spl
                           ("objects", round_floats(dict(sorted(objects.objects.items())), 9))):
             atomic_write_text(tmp / f"{name}.json", bop_json(doc))
     counts = {"images": n_images, "scenes": (n_images - 1) // scene_size + 1, "gt": n_gt,
-              "objects": len(objects.objects)}
+              "objects": len(objects.objects)} | ({"distractors": n_dis} if n_dis else {})
     log.info("BOP export %s: %s", out, counts)
     return counts

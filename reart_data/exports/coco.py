@@ -7,6 +7,10 @@ Masks are COCO RLE (column-major run lengths, compressed to COCO's string form b
 :func:`rle_encode`, byte-identical to ``pycocotools.mask.encode``); ``bbox`` is ``[x, y, w, h]``
 of the mask in pixels, ``area`` its pixel count. Category ids come from the model library's sorted
 category list (or a given list), never from the data: every export of one library agrees.
+Rigid distractors (``Sample.distractors``) are annotations of their own category ``distractor``
+(supercategory ``distractor``, the id after the library's categories; ``kind`` and ``model_id`` on
+each), never of an articulated one; ``include_distractors=False`` leaves them out (their pixels
+unlabelled).
 """
 
 from __future__ import annotations
@@ -23,6 +27,7 @@ from ..errors import InputError
 from ..io import atomic_write_bytes, atomic_write_text
 from ..labels import Sample
 from ..rle import counts_to_string, rle_counts, rle_decode, rle_encode, string_to_counts  # noqa: F401  (re-exported)
+from ..shards import load_manifest
 from . import samples_with_progress, staged_output
 
 log = logging.getLogger(__name__)
@@ -62,8 +67,20 @@ def read_categories(path: str | Path) -> tuple[list[str], list[str]]:
     return [n for n in names if "/" not in n], [n for n in names if "/" in n]
 
 
-def _category_ids(dataset: Path, categories, library) -> tuple[list[str], list[str], str]:
-    """(categories, part categories, where from): a list (or a file), else the model library's."""
+DISTRACTOR = "distractor"   # the category (and supercategory) of every distractor annotation
+
+
+def has_distractors(dataset: Path) -> bool:
+    """Whether a dataset folder's job placed distractors (its manifest's config names a library)."""
+    if not Path(dataset).is_dir():
+        return False
+    cfg = load_manifest(dataset).get("config", {}).get("distractors") or {}
+    return bool(cfg.get("library")) and int((cfg.get("count") or [0, 0])[-1]) > 0
+
+
+def _category_ids(dataset: Path, categories, library, distractors: bool = False) -> tuple[list[str], list[str], str]:
+    """(categories, part categories, where from): a list (or a file), else the model library's
+    (with ``distractor`` after them when ``distractors``)."""
     if categories is not None:
         if isinstance(categories, str | Path):
             return (*read_categories(categories), str(categories))
@@ -73,7 +90,10 @@ def _category_ids(dataset: Path, categories, library) -> tuple[list[str], list[s
     from .bop import library_of
 
     lib, entries = library_of(dataset, library)
-    return (*category_lists(entries), str(lib))
+    cats, part_cats = category_lists(entries)
+    if distractors and DISTRACTOR not in cats:
+        cats = [*cats, DISTRACTOR]
+    return cats, part_cats, str(lib)
 
 
 class _Coco:
@@ -87,16 +107,17 @@ class _Coco:
 
     def add(self, image_id: int, category: str, mask: np.ndarray, extra: dict) -> None:
         if category not in self.ids:
-            raise InputError(f"category {category!r} is not in the category list (pass --categories or the "
-                             "library the data was made from)")
+            hint = ("a list naming 'distractor', or --no-distractors" if category == DISTRACTOR else
+                    "--categories or the library the data was made from")
+            raise InputError(f"category {category!r} is not in the category list (pass {hint})")
         seg = mask_polygons(mask) if self.polygons else rle_encode(mask)
         self.annotations.append({
             "id": len(self.annotations) + 1, "image_id": image_id, "category_id": self.ids[category],
             "segmentation": seg, "area": int(mask.sum()), "bbox": bbox_xywh(mask), "iscrowd": 0, **extra})
 
     def doc(self, images: list[dict]) -> dict:
-        cats = [{"id": i, "name": n, "supercategory": n.split("/")[0] if "/" in n else "articulated"}
-                for n, i in self.ids.items()]
+        cats = [{"id": i, "name": n, "supercategory": n.split("/")[0] if "/" in n else
+                 DISTRACTOR if n == DISTRACTOR else "articulated"} for n, i in self.ids.items()]
         return {"info": {"description": self.description, "version": "1.0"}, "licenses": [],
                 "images": images, "annotations": self.annotations, "categories": cats}
 
@@ -112,7 +133,7 @@ def _image_entry(sample: Sample, image_id: int, depth: bool) -> dict:
 
 def export_coco(dataset: str | Path, out: str | Path, *, parts: bool = False, depth: bool = False,
                 amodal: bool = False, polygons: bool = False, categories=None, library=None,
-                force: bool = False, progress: bool = False) -> dict:
+                include_distractors: bool = True, force: bool = False, progress: bool = False) -> dict:
     """Write the COCO export of a dataset folder (or shard) to ``out``; return counts.
 
     ``categories``: a list of names or a category file (:func:`read_categories`); by default the
@@ -120,12 +141,15 @@ def export_coco(dataset: str | Path, out: str | Path, *, parts: bool = False, de
     one library share their ids. ``amodal``: masks are the full silhouettes (``mask_all``), with the
     visible mask kept as ``visible_segmentation``; ``polygons``: segmentations as polygons
     (:func:`mask_polygons`) instead of RLE. Instances (and parts) with an empty mask get no
-    annotation (counted as ``skipped_empty``).
+    annotation (counted as ``skipped_empty``). Distractors (see the module docstring) are
+    annotated in ``instances.json`` as category ``distractor`` unless ``include_distractors`` is
+    False (never in ``parts.json``: they have no parts).
     """
     dataset = Path(dataset)
-    cats, part_cats, source = _category_ids(dataset, categories, library)
+    cats, part_cats, source = _category_ids(dataset, categories, library,
+                                            include_distractors and has_distractors(dataset))
     info = {"format": "coco", "source": str(dataset), "parts": parts, "depth": depth, "amodal": amodal,
-            "polygons": polygons, "categories_from": source}
+            "polygons": polygons, "categories_from": source, "distractors": include_distractors}
     inst_doc = _Coco("reart-data instances", cats, polygons)
     part_doc = _Coco("reart-data parts", part_cats, polygons)
     images: list[dict] = []
@@ -163,12 +187,17 @@ def export_coco(dataset: str | Path, out: str | Path, *, parts: bool = False, de
                     skipped += add(part_doc, image_id, f"{inst['category']}/{p['name']}",
                                    m & (sample.part == p["part_id"]), p,
                                    {**common, "part_id": p["part_id"], "part_name": p["name"]})
+            for d in sample.distractors if include_distractors else ():
+                skipped += add(inst_doc, image_id, DISTRACTOR, sample.instance == d["id"], d,
+                               {"instance_id": d["id"], "model_id": d["model_id"], "kind": "distractor",
+                                "visibility": d.get("visibility")})
         if not images:
             raise InputError("the dataset has no samples", dataset)
         atomic_write_text(tmp / "annotations" / "instances.json", json.dumps(inst_doc.doc(images)) + "\n")
         if parts:
             atomic_write_text(tmp / "annotations" / "parts.json", json.dumps(part_doc.doc(images)) + "\n")
-    counts = {"images": len(images), "instances": len(inst_doc.annotations),
-              "parts": len(part_doc.annotations), "skipped_empty": skipped}
+    n_dis = sum(a.get("kind") == "distractor" for a in inst_doc.annotations)
+    counts = {"images": len(images), "instances": len(inst_doc.annotations) - n_dis,
+              "parts": len(part_doc.annotations), "skipped_empty": skipped} | ({"distractors": n_dis} if n_dis else {})
     log.info("COCO export %s: %s", out, counts)
     return counts

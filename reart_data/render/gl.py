@@ -5,6 +5,9 @@ instance / part ids) and a 32-bit float depth buffer. Depth is the camera-frame 
 fragment shader (exact, not read back from the non-linear z-buffer); NOCS is the mesh's affine
 ``T_nocs_obj`` applied per fragment (exact for planar triangles). No multisampling anywhere, so
 ids and NOCS are never blended at edges.
+
+Why one module (~520 lines): the shaders, the framebuffer and the mesh buffers share one GL
+context's state; splitting them would spread that state over modules.
 """
 
 from __future__ import annotations

@@ -58,7 +58,7 @@ def run_label_sequence(args: argparse.Namespace) -> int:
     frames = [load_frame(p, args.layout, intrinsics=args.intrinsics) for p in paths]
     t_load = time.perf_counter() - t0
     fit_settings = FitSettings(min_inlier_share=args.min_inlier_share, max_residual_mm=args.max_residual_mm)
-    fitter = ModelFitter(model, scale=args.scale, settings=fit_settings)
+    fitter = ModelFitter(model, m_per_unit=args.scale, settings=fit_settings)
     labeller = SequenceLabeller(fitter, TrackSettings(reanchor_every=args.reanchor_every))
     t0 = time.perf_counter()
     labels = labeller.label(frames, corrections)

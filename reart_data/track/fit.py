@@ -2,7 +2,7 @@
 over the base pose and the joint states through the kinematic chain.
 
 Units and frames: metres, radians, the OpenCV camera frame of the frame. A model is drawn at
-``scale`` metres per model unit; ``T_cam_model`` is rigid (metres); joint states ``q`` are in the
+``m_per_unit`` metres per model unit; ``T_cam_model`` is rigid (metres); joint states ``q`` are in the
 model's own units (radians, or model units for prismatic joints), as
 :meth:`~reart_data.model.ArticulatedModel.link_poses` takes them, and always inside the limits.
 
@@ -193,19 +193,19 @@ def depth_normals(points: np.ndarray, step: int = 1, max_jump_m: float = 0.02) -
 
 
 class ModelFitter:
-    """One articulated model at one ``scale``, renderable and fittable to frames.
+    """One articulated model at ``m_per_unit`` metres per model unit, renderable and fittable to frames.
 
     Keeps a renderer (one GL context) and the model's render meshes; reuse it across frames.
     """
 
-    def __init__(self, model: ArticulatedModel, scale: float = 1.0, renderer: Renderer | None = None,
+    def __init__(self, model: ArticulatedModel, m_per_unit: float = 1.0, renderer: Renderer | None = None,
                  settings: FitSettings | None = None):
         if not model.parts:
             raise InputError("model has no visual geometry to fit", model.source or model.name)
-        if not (np.isfinite(scale) and scale > 0):
-            raise InputError(f"scale must be a positive number of metres per model unit, got {scale}")
+        if not (np.isfinite(m_per_unit) and m_per_unit > 0):
+            raise InputError(f"the scale must be a positive number of metres per model unit, got {m_per_unit}")
         self.model = model
-        self.scale = float(scale)
+        self.m_per_unit = float(m_per_unit)
         self.settings = settings or FitSettings()
         self._renderer = renderer
         self.meshes = {link: [RenderMesh.from_trimesh(m, name=f"{model.name}/{link}")
@@ -229,13 +229,13 @@ class ModelFitter:
 
     def T_model_link(self, q: Mapping[str, float]) -> dict[str, np.ndarray]:
         """Link frames in the model frame, metres (translations scaled)."""
-        return {n: scale_T(T, self.scale) for n, T in self.model.link_poses(q).items()}
+        return {n: scale_T(T, self.m_per_unit) for n, T in self.model.link_poses(q).items()}
 
     def T_cam_link(self, T_cam_model: np.ndarray, q: Mapping[str, float]) -> dict[str, np.ndarray]:
         return {n: T_cam_model @ T for n, T in self.T_model_link(q).items()}
 
     def items(self, T_cam_model: np.ndarray, q: Mapping[str, float], instance_id: int = 1) -> list[RenderItem]:
-        S = np.diag([self.scale, self.scale, self.scale, 1.0])
+        S = np.diag([self.m_per_unit, self.m_per_unit, self.m_per_unit, 1.0])
         links = self.T_cam_link(T_cam_model, q)
         return [RenderItem(mesh, links[link] @ S, instance_id, self.model.part_ids[link],
                            self.model.T_nocs_link(link))
@@ -277,7 +277,7 @@ class ModelFitter:
         p_link = np.zeros((len(idx), 3))
         for k, link in enumerate(self.model.parts, start=1):
             m = pid == k
-            p_link[m] = apply(self.T_link_nocs[link], nocs[m]) * self.scale
+            p_link[m] = apply(self.T_link_nocs[link], nocs[m]) * self.m_per_unit
         return pts.reshape(-1, 3)[idx], p_link, pid - 1, normals.reshape(-1, 3)[idx], out
 
     def _observed(self, frame: RGBDFrame, out) -> tuple[np.ndarray, cKDTree | None]:

@@ -82,7 +82,7 @@ def _amodal_fields(sil: Silhouette) -> dict:
 def make_sample(fitter: ModelFitter, frame: RGBDFrame, label: FrameLabel, index: int, ref: ModelRef,
                 margin_m: float = 0.01) -> Sample:
     """One sample of a labelled frame (see the module docstring)."""
-    model, s = fitter.model, fitter.scale
+    model, s = fitter.model, fitter.m_per_unit
     K = frame.intrinsics
     T_cm = label.fit.T_cam_model
     q = label.fit.q
@@ -113,7 +113,7 @@ def make_sample(fitter: ModelFitter, frame: RGBDFrame, label: FrameLabel, index:
     entry = {
         "id": 1, "model_id": ref.model_id, "category": ref.category, "scale": s,
         "T_cam_model": T_cm.tolist(), "T_cam_link": {n: T.tolist() for n, T in links.items()},
-        "naocs": {"center": onorm.center.tolist(), "diagonal": onorm.scale, "extents": onorm.extents.tolist(),
+        "naocs": {"center": onorm.center.tolist(), "diagonal": onorm.diagonal, "extents": onorm.extents.tolist(),
                   "units": "model"},
         "naocs_pose": nocs_pose(T_cam_nocs(T_cm, s, onorm.T_nocs_frame)),
         "bbox_visible": box_2d(m_vis), "pixels_visible": n_vis, **_amodal_fields(whole),
@@ -126,9 +126,9 @@ def make_sample(fitter: ModelFitter, frame: RGBDFrame, label: FrameLabel, index:
         T = T_cam_nocs(links[link], s, model.T_nocs_link(link))
         entry["parts"].append({
             "part_id": pid, "link": link, "name": link, "T_cam_link": links[link].tolist(),
-            "nocs": {"center": norm.center.tolist(), "diagonal": norm.scale, "extents": norm.extents.tolist(),
+            "nocs": {"center": norm.center.tolist(), "diagonal": norm.diagonal, "extents": norm.extents.tolist(),
                      "units": "model"},
-            "nocs_pose": nocs_pose(T), "bbox3d_cam": box_corners_cam(T, norm.extents / norm.scale).tolist(),
+            "nocs_pose": nocs_pose(T), "bbox3d_cam": box_corners_cam(T, norm.extents / norm.diagonal).tolist(),
             "pixels_visible": int((m_vis & (part == pid)).sum()), **_amodal_fields(sils.get(pid, empty)),
         })
     states = model.joint_states(q)

@@ -3,56 +3,31 @@
 <robot name="scissors_03">
   <link name="link1">
     <inertial>
-      <origin xyz="-0.029726221 0.0101712862 -0.00280080208" rpy="0 0 0"/>
-      <mass value="0.00390118262"/>
-      <inertia ixx="2.90875607e-07" ixy="1.08722541e-06" ixz="-1.59380231e-07" iyy="9.21772953e-06" iyz="1.95708896e-08" izz="9.48454314e-06"/>
+      <origin xyz="-0.029726214647330364 0.010171287133797046 -0.0028008019221629423" rpy="0.0 -0.0 0.0"/>
+      <mass value="0.0039011826197010635"/>
+      <inertia ixx="2.908756118625753e-07" ixy="1.0872254576192714e-06" ixz="-1.5938025583986158e-07" iyy="9.217730982659624e-06" iyz="1.957089159398172e-08" izz="9.484544592740953e-06"/>
     </inertial>
-    <visual name="link1">
-      <geometry><mesh filename="meshes/link1/link1.obj"/></geometry>
-    </visual>
-    <collision name="link1_0">
-      <geometry><mesh filename="collision/link1_0.obj"/></geometry>
-    </collision>
-    <collision name="link1_1">
-      <geometry><mesh filename="collision/link1_1.obj"/></geometry>
-    </collision>
-    <collision name="link1_2">
-      <geometry><mesh filename="collision/link1_2.obj"/></geometry>
-    </collision>
-    <collision name="link1_3">
-      <geometry><mesh filename="collision/link1_3.obj"/></geometry>
-    </collision>
+    <visual><geometry><mesh filename="meshes/link1/link1.obj"/></geometry></visual>
+    <collision><geometry><mesh filename="collision/link1_0.obj"/></geometry></collision>
+    <collision><geometry><mesh filename="collision/link1_1.obj"/></geometry></collision>
   </link>
   <link name="link2">
     <inertial>
-      <origin xyz="-0.0220693539 -0.00955679493 -0.000651902002" rpy="0 0 0"/>
-      <mass value="0.00405429314"/>
-      <inertia ixx="4.80386257e-07" ixy="-1.36899717e-06" ixz="1.60089035e-07" iyy="9.3476033e-06" iyz="2.52878073e-08" izz="9.80328731e-06"/>
+      <origin xyz="-0.022067640015370017 -0.009562396618153139 -0.0006519020897800095" rpy="0.0 -0.0 0.0"/>
+      <mass value="0.00405429350283083"/>
+      <inertia ixx="4.803862848585412e-07" ixy="-1.368997318978939e-06" ixz="1.600890677325469e-07" iyy="9.347605295410398e-06" iyz="2.528780989191869e-08" izz="9.803289336417903e-06"/>
     </inertial>
-    <visual name="link2">
-      <geometry><mesh filename="meshes/link2/link2.obj"/></geometry>
-    </visual>
-    <collision name="link2_0">
-      <geometry><mesh filename="collision/link2_0.obj"/></geometry>
-    </collision>
-    <collision name="link2_1">
-      <geometry><mesh filename="collision/link2_1.obj"/></geometry>
-    </collision>
-    <collision name="link2_2">
-      <geometry><mesh filename="collision/link2_2.obj"/></geometry>
-    </collision>
-    <collision name="link2_3">
-      <geometry><mesh filename="collision/link2_3.obj"/></geometry>
-    </collision>
-    <collision name="link2_4">
-      <geometry><mesh filename="collision/link2_4.obj"/></geometry>
-    </collision>
+    <visual><geometry><mesh filename="meshes/link2/link2.obj"/></geometry></visual>
+    <collision><geometry><mesh filename="collision/link2_0.obj"/></geometry></collision>
+    <collision><geometry><mesh filename="collision/link2_1.obj"/></geometry></collision>
+    <collision><geometry><mesh filename="collision/link2_2.obj"/></geometry></collision>
+    <collision><geometry><mesh filename="collision/link2_3.obj"/></geometry></collision>
   </link>
   <joint name="pivot" type="revolute">
-    <origin xyz="-0.00860309357 0.00299410499 0.00349999988" rpy="0 0 0"/>
+    <origin xyz="-0.00860480354 0.00299970972 0.00349999988" rpy="0.0 -0.0 0.0"/>
     <parent link="link1"/>
     <child link="link2"/>
-    <axis xyz="0 0 1"/>
-    <limit lower="0" upper="1.13446401" effort="100" velocity="10"/>
+    <axis xyz="0.0 0.0 1.0"/>
+    <limit lower="0.0" upper="1.1344640137963142" effort="100" velocity="10"/>
   </joint>
 </robot>

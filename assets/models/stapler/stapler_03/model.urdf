@@ -3,53 +3,30 @@
 <robot name="stapler_03">
   <link name="base_link">
     <inertial>
-      <origin xyz="-0.0015474667 -2.71050543e-19 -0.0186562412" rpy="0 0 0"/>
-      <mass value="0.0396338979"/>
-      <inertia ixx="7.0502679e-06" ixy="7.75481824e-22" ixz="8.85450373e-07" iyy="0.000100886385" iyz="1.93870456e-22" izz="0.000106900264"/>
+      <origin xyz="-0.0015474670218868722 2.9134775494883726e-13 -0.0186562392605827" rpy="0.0 -0.0 0.0"/>
+      <mass value="0.0396338981282041"/>
+      <inertia ixx="7.050268056604677e-06" ixy="-7.256807430927848e-15" ixz="8.85450603063021e-07" iyy="0.00010088638628081754" iyz="4.111225260332734e-16" izz="0.00010690026542692618"/>
     </inertial>
-    <visual name="base_link">
-      <geometry><mesh filename="meshes/base_link/base_link.obj"/></geometry>
-    </visual>
-    <collision name="base_link_0">
-      <geometry><mesh filename="collision/base_link_0.obj"/></geometry>
-    </collision>
-    <collision name="base_link_1">
-      <geometry><mesh filename="collision/base_link_1.obj"/></geometry>
-    </collision>
-    <collision name="base_link_2">
-      <geometry><mesh filename="collision/base_link_2.obj"/></geometry>
-    </collision>
-    <collision name="base_link_3">
-      <geometry><mesh filename="collision/base_link_3.obj"/></geometry>
-    </collision>
+    <visual><geometry><mesh filename="meshes/base_link/base_link.obj"/></geometry></visual>
+    <collision><geometry><mesh filename="collision/base_link_0.obj"/></geometry></collision>
+    <collision><geometry><mesh filename="collision/base_link_1.obj"/></geometry></collision>
+    <collision><geometry><mesh filename="collision/base_link_2.obj"/></geometry></collision>
+    <collision><geometry><mesh filename="collision/base_link_3.obj"/></geometry></collision>
   </link>
   <link name="link1">
     <inertial>
-      <origin xyz="0.0713918118 5.29912762e-12 0.00780709327" rpy="0 0 0"/>
-      <mass value="0.0714747825"/>
-      <inertia ixx="1.16804595e-05" ixy="-3.50701361e-14" ixz="3.36222165e-06" iyy="0.000131363809" iyz="6.90684342e-17" izz="0.000131506448"/>
+      <origin xyz="0.07139753727234871 -2.6584248005353618e-12 0.0078063551735147885" rpy="0.0 -0.0 0.0"/>
+      <mass value="0.0714747853223017"/>
+      <inertia ixx="1.1680460523834416e-05" ixy="4.604087280542864e-14" ixz="3.362220805193224e-06" iyy="0.00013136381705490302" iyz="-5.696574795207059e-15" izz="0.00013150645626666007"/>
     </inertial>
-    <visual name="link1">
-      <geometry><mesh filename="meshes/link1/link1.obj"/></geometry>
-    </visual>
-    <collision name="link1_0">
-      <geometry><mesh filename="collision/link1_0.obj"/></geometry>
-    </collision>
-    <collision name="link1_1">
-      <geometry><mesh filename="collision/link1_1.obj"/></geometry>
-    </collision>
-    <collision name="link1_2">
-      <geometry><mesh filename="collision/link1_2.obj"/></geometry>
-    </collision>
-    <collision name="link1_3">
-      <geometry><mesh filename="collision/link1_3.obj"/></geometry>
-    </collision>
+    <visual><geometry><mesh filename="meshes/link1/link1.obj"/></geometry></visual>
+    <collision><geometry><mesh filename="collision/link1_0.obj"/></geometry></collision>
   </link>
   <joint name="arm_hinge" type="revolute">
-    <origin xyz="-0.0714986714 0 -0.00325377" rpy="0 0 0"/>
+    <origin xyz="-0.0715043951 0.0 -0.00325303026" rpy="0.0 -0.0 0.0"/>
     <parent link="base_link"/>
     <child link="link1"/>
-    <axis xyz="0 -1 0"/>
-    <limit lower="0" upper="1.48352986" effort="100" velocity="10"/>
+    <axis xyz="0.0 -1.0 0.0"/>
+    <limit lower="0.0" upper="1.4835298641951802" effort="100" velocity="10"/>
   </joint>
 </robot>
