@@ -54,7 +54,7 @@ from __future__ import annotations
 import logging
 import time
 from collections import Counter
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
@@ -247,6 +247,30 @@ class _Candidate:
     kind: str = "articulated"   # or "distractor"
 
 
+
+def _prepare_each(entries: Sequence, done: dict, excluded: dict[str, str], what: str,
+                  prepare: Callable) -> list[PreparedModel]:
+    """``prepare(entry)`` for each entry not yet in ``done`` (kept there); one that fails is put in
+    ``excluded`` with its reason and logged (a bad model or distractor must not stop the batch)."""
+    out = []
+    for e in entries:
+        if e.id in excluded:
+            continue
+        if e.id not in done:
+            try:
+                done[e.id] = prepare(e)
+            except InputError as err:
+                excluded[e.id] = str(err)
+                log.warning("%s left out: %s", what, err)
+                continue
+            except Exception as err:  # noqa: BLE001
+                excluded[e.id] = f"{e.id}: cannot prepare ({type(err).__name__}: {err})"
+                log.warning("%s left out: %s", what, excluded[e.id], exc_info=True)
+                continue
+        out.append(done[e.id])
+    return out
+
+
 class ScenePlacer:
     """Places library models on desks with physics. Keep one per process (it owns a pybullet
     client); models and their collision pieces are loaded on first use (decompositions cached on disk)."""
@@ -277,22 +301,8 @@ class ScenePlacer:
 
     def prepared(self) -> list[PreparedModel]:
         """Every usable model, prepared (loads and decomposes what is not yet)."""
-        out = []
-        for e in self.entries:
-            if e.id in self.excluded:
-                continue
-            if e.id not in self._prepared:
-                try:
-                    self._prepared[e.id] = prepare_model(e, self.params, self.cache)
-                except InputError as err:
-                    self.excluded[e.id] = str(err)
-                    log.warning("model left out: %s", err)
-                    continue
-                except Exception as err:  # noqa: BLE001 - a bad model must not stop the batch
-                    self.excluded[e.id] = f"{e.id}: cannot prepare ({type(err).__name__}: {err})"
-                    log.warning("model left out: %s", self.excluded[e.id], exc_info=True)
-                    continue
-            out.append(self._prepared[e.id])
+        out = _prepare_each(self.entries, self._prepared, self.excluded, "model",
+                            lambda e: prepare_model(e, self.params, self.cache))
         if not out:
             raise InputError("no usable model: " + "; ".join(self.excluded.values()))
         return out
@@ -305,19 +315,9 @@ class ScenePlacer:
         be is left out with its reason (``excluded_distractors``), none usable is an InputError."""
         from .distractors import prepare_distractor
 
-        out = []
-        for e in self.distractor_entries:
-            if e.id in self.excluded_distractors:
-                continue
-            if e.id not in self._prepared_distractors:
-                try:
-                    self._prepared_distractors[e.id] = prepare_distractor(
-                        e, self.params.distractor_size_factor, self.params, self.cache)
-                except InputError as err:
-                    self.excluded_distractors[e.id] = str(err)
-                    log.warning("distractor left out: %s", err)
-                    continue
-            out.append(self._prepared_distractors[e.id])
+        out = _prepare_each(self.distractor_entries, self._prepared_distractors, self.excluded_distractors,
+                            "distractor", lambda e: prepare_distractor(e, self.params.distractor_size_factor,
+                                                                       self.params, self.cache))
         if self.distractor_entries and not out:
             raise InputError("no usable distractor: " + "; ".join(self.excluded_distractors.values()))
         return out
