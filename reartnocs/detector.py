@@ -45,7 +45,6 @@ import dataclasses
 import json
 import logging
 import math
-import time
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -62,6 +61,7 @@ from reart_data.io import atomic_write_text, load_yaml
 
 from .boxes import batched_nms, box_iou, clip_boxes, decode, encode, make_anchors
 from .data import dataset_shards
+from .loop import TrainingRun, start_run
 
 log = logging.getLogger(__name__)
 
@@ -547,17 +547,11 @@ def train_detector(cfg: DetConfig, resume: bool = True, progress: bool = True) -
     the AP at IoU 0.5 on it at the end (``val`` of the state, ``val.json``)."""
     from tqdm import tqdm
 
-    from .train import save_checkpoint
-
     for f in [*cfg.data.train, *cfg.data.val]:
         if not Path(f).exists():
             raise InputError("dataset does not exist", f)
-    out = Path(cfg.out)
-    out.mkdir(parents=True, exist_ok=True)
     t = cfg.train
-    if t.threads > 0:
-        torch.set_num_threads(t.threads)
-    torch.manual_seed(t.seed)
+    out = start_run(cfg.out, t.threads, t.seed)
     categories = list(cfg.data.categories) or dataset_categories(cfg.data.train)
     if not categories:
         raise InputError("the training data has no labelled instances", cfg.data.train[0])
@@ -565,19 +559,12 @@ def train_detector(cfg: DetConfig, resume: bool = True, progress: bool = True) -
     opt = torch.optim.AdamW(model.parameters(), lr=t.lr, weight_decay=t.weight_decay)
     state = {"format": DET_FORMAT, "config": cfg.to_dict(), "categories": categories, "step": 0,
              "history": [], "seconds": 0.0}
-    last = out / "last.pt"
-    if resume and last.is_file():
-        old = torch.load(last, map_location="cpu", weights_only=False)
-        if old.get("format") != DET_FORMAT or old["config"]["model"] != state["config"]["model"] or \
-                old["categories"] != categories:
-            raise InputError("the checkpoint's detector differs from the config's: use another 'out' or "
-                             "--restart", last)
-        model.load_state_dict(old["model"])
-        opt.load_state_dict(old["optimizer"])
-        torch.set_rng_state(old["torch_rng"])
-        for k in ("step", "history", "seconds"):
-            state[k] = old[k]
-        log.info("resumed from %s at step %d", last, state["step"])
+    run = TrainingRun(out, model, opt, state)
+    if resume and run.resume(lambda p: torch.load(p, map_location="cpu", weights_only=False),
+                             lambda old: old.get("format") == DET_FORMAT and old["categories"] == categories and
+                             old["config"]["model"] == state["config"]["model"],
+                             "detector", ("step", "history", "seconds")) is not None:
+        log.info("resumed from %s at step %d", run.last, state["step"])
     atomic_write_text(out / "config.yaml", yaml.safe_dump(cfg.to_dict(), sort_keys=False))
     ds = DetectionImages(cfg.data.train, cfg, categories)
     workers = 0 if t.cache else t.workers
@@ -588,56 +575,39 @@ def train_detector(cfg: DetConfig, resume: bool = True, progress: bool = True) -
     log.info("training the detector on %d images, %d categories (%s), steps %d -> %d", len(ds), len(categories),
              ", ".join(categories), state["step"], t.steps)
 
-    def checkpoint() -> None:
-        state.update(model=model.state_dict(), optimizer=opt.state_dict(), torch_rng=torch.get_rng_state())
-        save_checkpoint(last, state)
-
-    start = time.monotonic() - state["seconds"]
-    sums: dict[str, float] = {}
-    n = 0
     model.train()
     bar = tqdm(loader, desc="detector", unit="step", disable=not progress, initial=state["step"], total=t.steps)
     for xs, boxes, labels in bar:
         step = state["step"]
         lr = t.lr * 0.1 ** sum(step >= s for s in t.lr_drop_steps)
-        for g in opt.param_groups:
-            g["lr"] = lr
+        run.set_lr(lr)
         x = pad_batch(xs).to(t.device)
         cls, box, sizes = model(x)
         anchors = torch.cat(model.anchors(sizes)).to(t.device)
         targets = [{"boxes": b.to(t.device), "labels": lab.to(t.device)} for b, lab in zip(boxes, labels, strict=True)]
-        total, terms = detector_loss(cls, box, anchors, targets, t)
-        opt.zero_grad(set_to_none=True)
-        total.backward()
-        opt.step()
-        terms["total"] = float(total.detach())
-        for k, v in terms.items():
-            sums[k] = sums.get(k, 0.0) + v
-        n += 1
+        terms = run.step(*detector_loss(cls, box, anchors, targets, t))
         state["step"] = step + 1
-        state["seconds"] = time.monotonic() - start
         bar.set_postfix(loss=f"{terms['total']:.3f}", cls=f"{terms['cls']:.3f}", box=f"{terms['box']:.3f}")
         if t.log_every and state["step"] % t.log_every == 0:
-            row = {"step": state["step"], "lr": lr, "seconds": round(state["seconds"], 1),
-                   "train": {k: v / n for k, v in sums.items()}}
+            _, means = run.take_means()
+            row = {"step": state["step"], "lr": lr, "seconds": round(state["seconds"], 1), "train": means}
             state["history"].append(row)
             with open(out / "history.jsonl", "a") as f:
                 f.write(json.dumps(row) + "\n")
-            sums, n = {}, 0
         if t.checkpoint_every and state["step"] % t.checkpoint_every == 0:
-            checkpoint()
-        if t.max_minutes and state["seconds"] > 60 * t.max_minutes:
+            run.checkpoint()
+        if run.out_of_time(t.max_minutes):
             log.warning("train.max_minutes reached at step %d of %d: stopped with a checkpoint (run again "
                         "to go on)", state["step"], t.steps)
             break
     bar.close()
-    checkpoint()
+    run.checkpoint()
     if cfg.data.val and state["step"] >= t.steps:
         det = LoadedDetector(model.eval(), cfg, categories)
         state["val"] = {str(f): detection_report(det, [f])[str(f)] for f in cfg.data.val}
         atomic_write_text(out / "val.json", json.dumps(state["val"], indent=1) + "\n")
-        checkpoint()
-    return {k: v for k, v in state.items() if k not in ("model", "optimizer", "torch_rng")}
+        run.checkpoint()
+    return run.summary()
 
 
 def detection_report(det: LoadedDetector, folders: Sequence[str | Path], limit: int = 0, out: str | Path | None = None,

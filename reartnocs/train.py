@@ -29,7 +29,6 @@ import dataclasses
 import json
 import logging
 import math
-import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -41,7 +40,7 @@ from torch.utils.data import DataLoader
 
 from reart_data.errors import InputError
 from reart_data.evaluate import EvalSettings, evaluate, save_predictions
-from reart_data.io import atomic_path, atomic_write_text, load_yaml
+from reart_data.io import atomic_write_text, load_yaml
 from reart_data.labels import round_floats
 
 from .data import (
@@ -54,6 +53,7 @@ from .data import (
     manifest_split,
     mirror_nocs,
 )
+from .loop import TrainingRun, start_run
 from .loss import PAPER_WEIGHTS, reart_loss
 from .model import ModelConfig, ReArtNOCS, per_class, split_joint
 from .pose import Similarity, estimate_parts, pose_errors
@@ -186,12 +186,6 @@ def held_out_models(cfg: Config) -> set[str]:
 # --------------------------------------------------------------------------------- checkpoints
 
 
-def save_checkpoint(path: str | Path, state: dict) -> None:
-    """``torch.save`` to a temporary file beside ``path``, then rename (never a half-written file)."""
-    with atomic_path(path) as tmp:
-        torch.save(state, tmp)
-
-
 def load_checkpoint(path: str | Path) -> dict:
     path = Path(path)
     if not path.is_file():
@@ -258,13 +252,9 @@ def train(cfg: Config, resume: bool = True, progress: bool = True) -> dict:
     checkpoint's state (without the weights)."""
     from tqdm import tqdm
 
-    out = Path(cfg.out)
-    out.mkdir(parents=True, exist_ok=True)
     t = cfg.train
-    if t.threads > 0:
-        torch.set_num_threads(t.threads)
+    out = start_run(cfg.out, t.threads, t.seed)
     device = torch.device(t.device)
-    torch.manual_seed(t.seed)
     np.random.seed(t.seed)
     model = ReArtNOCS(cfg.model_config()).to(device)
     opt = torch.optim.Adam(model.parameters(), lr=t.lr)
@@ -272,43 +262,28 @@ def train(cfg: Config, resume: bool = True, progress: bool = True) -> dict:
     state = {"format": CKPT_FORMAT, "config": cfg.to_dict(), "model_config": cfg.model_config().to_dict(),
              "crop": dataclasses.asdict(cfg.crop()), "unseen_models": sorted(held), "epoch": 0, "step": 0,
              "global_step": 0, "history": [], "workers": t.workers, "seconds": 0.0}
-    last = out / "last.pt"
-    if resume and last.is_file():
-        old = load_checkpoint(last)
-        if old["model_config"] != state["model_config"] or old["crop"] != state["crop"] or \
-                old["config"]["model"] != state["config"]["model"]:
-            raise InputError("the checkpoint's model differs from the config's: use another 'out' or "
-                             "--restart", last)
-        model.load_state_dict(old["model"])
-        opt.load_state_dict(old["optimizer"])
-        torch.set_rng_state(old["torch_rng"])
-        for k in ("epoch", "step", "global_step", "history", "seconds"):
-            state[k] = old[k]
+    run = TrainingRun(out, model, opt, state)
+    old = run.resume(load_checkpoint, lambda old: old["model_config"] == state["model_config"] and
+                     old["crop"] == state["crop"] and old["config"]["model"] == state["config"]["model"],
+                     "model", ("epoch", "step", "global_step", "history", "seconds")) if resume else None
+    if old is not None:
         if old.get("workers") != t.workers and state["step"]:
             log.warning("resuming mid-epoch with %s workers instead of %s: the rest of this epoch's data "
                         "order differs", t.workers, old.get("workers"))
-        log.info("resumed from %s: epoch %d, step %d", last, state["epoch"], state["step"])
+        log.info("resumed from %s: epoch %d, step %d", run.last, state["epoch"], state["step"])
     atomic_write_text(out / "config.yaml", yaml.safe_dump(cfg.to_dict(), sort_keys=False))
     shards = dataset_shards(cfg.data.train)
     ds = ShardInstances(shards, cfg.crop(), seed=t.seed, buffer=t.shuffle_buffer, exclude=held)
     log.info("training on %d shards, %d held-out models: %s", len(shards), len(held), ", ".join(sorted(held)))
 
-    def checkpoint() -> None:
-        state.update(model=model.state_dict(), optimizer=opt.state_dict(), torch_rng=torch.get_rng_state())
-        save_checkpoint(last, state)
-
-    start = time.monotonic() - state["seconds"]
     stopped = False
     model.train()
     while state["epoch"] < t.epochs and not stopped:
         epoch = state["epoch"]
         lr = t.lr * (0.5 ** (epoch // t.lr_decay_epochs) if t.lr_decay_epochs > 0 else 1.0)
-        for g in opt.param_groups:
-            g["lr"] = lr
+        run.set_lr(lr)
         ds.set_epoch(epoch)
         skip = state["step"]
-        sums: dict[str, float] = {}
-        n = 0
         bar = tqdm(_loader(ds, cfg), desc=f"epoch {epoch + 1}/{t.epochs}", unit="batch", disable=not progress,
                    total=t.max_steps_per_epoch or None)
         for i, batch in enumerate(bar):
@@ -317,41 +292,33 @@ def train(cfg: Config, resume: bool = True, progress: bool = True) -> dict:
             if t.max_steps_per_epoch and i >= t.max_steps_per_epoch:
                 break
             batch = _batch_to(batch, device)
-            total, terms = reart_loss(model(batch["feat"]), batch, tuple(t.weights), cfg.model.mirror_nocs,
-                                      type_ce=t.type_ce)
-            opt.zero_grad(set_to_none=True)
-            total.backward()
-            opt.step()
-            terms["total"] = float(total.detach())
-            for k, v in terms.items():
-                sums[k] = sums.get(k, 0.0) + v
-            n += 1
+            terms = run.step(*reart_loss(model(batch["feat"]), batch, tuple(t.weights), cfg.model.mirror_nocs,
+                                         type_ce=t.type_ce))
             state["step"] = i + 1
             state["global_step"] += 1
-            state["seconds"] = time.monotonic() - start
             bar.set_postfix(loss=f"{terms['total']:.3f}", seg=f"{terms['seg']:.3f}",
                             nocs=f"{terms['nocs']:.3f}")
             if t.checkpoint_every and state["global_step"] % t.checkpoint_every == 0:
-                checkpoint()
-            if t.max_minutes and state["seconds"] > 60 * t.max_minutes:
+                run.checkpoint()
+            if run.out_of_time(t.max_minutes):
                 stopped = True
                 break
         bar.close()
         if stopped:
             log.info("time limit reached in epoch %d at step %d", epoch + 1, state["step"])
-            checkpoint()
+            run.checkpoint()
             break
-        row = {"epoch": epoch + 1, "steps": n, "lr": lr, "seconds": round(state["seconds"], 1),
-               "train": {k: v / max(n, 1) for k, v in sums.items()}}
+        n, means = run.take_means()
+        row = {"epoch": epoch + 1, "steps": n, "lr": lr, "seconds": round(state["seconds"], 1), "train": means}
         if cfg.data.val:
             row["val"] = validation_loss(model, cfg, device, t.val_batches)
         state["history"].append(row)
         state["epoch"], state["step"] = epoch + 1, 0
-        checkpoint()
+        run.checkpoint()
         with open(out / "history.jsonl", "a") as f:
             f.write(json.dumps(row) + "\n")
         log.info("epoch %d: %s", epoch + 1, json.dumps(row))
-    return {k: v for k, v in state.items() if k not in ("model", "optimizer", "torch_rng")}
+    return run.summary()
 
 
 # ---------------------------------------------------------------------------------- inference
