@@ -23,7 +23,7 @@ demo: $(STAMP)
 	$(VENV)/bin/samert demo --out $(OUT) $(if $(BACKGROUNDS),--backgrounds $(BACKGROUNDS))
 
 test: $(STAMP)
-	$(PY) -m pytest -q $(PYTEST_ARGS)
+	$(PY) -m pytest -q --durations=25 $(PYTEST_ARGS)
 
 bench: $(STAMP)
 	$(PY) bench/render.py --platforms egl,osmesa

@@ -76,6 +76,21 @@ def real_data() -> Path:
 
 
 @pytest.fixture(scope="session")
+def small_job(real_data, tmp_path_factory):
+    """``tests/small_job.py``'s job made once for the session with one worker, in the session's
+    cache: (config, output folder, summary). Read it, never write into it (copy it first)."""
+    from small_job import write_small_job
+
+    from samert.config import load_config
+    from samert.job import generate
+
+    tmp = tmp_path_factory.mktemp("small_job")
+    cfg = load_config(write_small_job(tmp, real_data))
+    out = tmp / "one_worker"
+    return cfg, out, generate(cfg, out, workers=1, progress=False)
+
+
+@pytest.fixture(scope="session")
 def stapler_walkthrough(real_data, tmp_path_factory):
     """The README's `faom` walkthrough of the stapler_1 scan, run once for the session through
     ``faom.cli.main``, command for command as written (``../shared/real`` read as ``real_data``), in

@@ -23,6 +23,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
+from small_job import UCN_IDS, shard_bytes, small_job_dict, write_small_job
 
 from reart_data.errors import InputError
 from reart_data.shards import (
@@ -38,34 +39,9 @@ from reart_data.validate import validate
 from samert.config import load_config
 from samert.job import WorkerBug, _run_local, generate, job_digest
 
-UCN_IDS = ["ucn_tabletop_000000", "ucn_tabletop_000003"]
-
-
-def _cfg_dict(real_data: Path, **over) -> dict:
-    cfg = {
-        "seed": 5, "images": 4, "shard_size": 2,
-        "models": {"library": str(real_data / "articulated"), "categories": ["stapler", "laptop", "box"],
-                   "split": "all"},
-        "backgrounds": {"library": str(real_data / "backgrounds" / "ucn_tabletop"), "layout": "ucn",
-                        "ids": UCN_IDS},
-        "placement": {"objects_per_image": [2, 3], "size_m": {"default": [0.12, 0.22]},
-                      "images_per_arrangement": 2},
-        "noise": {"enabled": False},
-    }
-    for k, v in over.items():
-        cfg[k] = v if not isinstance(v, dict) else {**cfg.get(k, {}), **v}
-    return cfg
-
 
 def _config(tmp_path: Path, real_data: Path, name: str = "job.yaml", **over) -> Path:
-    path = tmp_path / name
-    path.write_text(yaml.safe_dump(_cfg_dict(real_data, **over)))
-    return path
-
-
-def _bytes(out: Path) -> dict[str, bytes]:
-    return {p.name: p.read_bytes() for p in sorted(out.glob("*.tar"))} | {
-        "manifest.json": (out / "manifest.json").read_bytes()}
+    return write_small_job(tmp_path, real_data, name, **over)
 
 
 def _samert(*args: str, timeout: float = 120) -> subprocess.CompletedProcess:
@@ -143,7 +119,7 @@ def test_item1_killed_worker_is_named_and_the_rerun_gives_the_same_bytes(real_da
     assert not (out / "manifest.json").exists()
     rerun = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
     assert rerun.returncode == 0, rerun.stderr
-    assert _bytes(out) == _bytes(reference8)
+    assert shard_bytes(out) == shard_bytes(reference8)
     assert not list(out.glob(".*part*"))
 
 
@@ -246,14 +222,14 @@ def test_item4_5_command_line_overrides_are_checked(real_data, tmp_path, extra, 
 def test_item5_7_bad_configs_are_one_line_before_writing(real_data, tmp_path, case, needle):
     path = tmp_path / "job.yaml"
     if case == "duplicate key":
-        path.write_text(yaml.safe_dump(_cfg_dict(real_data)) + "images: 5\n")
+        path.write_text(yaml.safe_dump(small_job_dict(real_data)) + "images: 5\n")
     elif case == "not UTF-8":
-        path.write_bytes(yaml.safe_dump(_cfg_dict(real_data)).encode() + b"# caf\xe9\n")
+        path.write_bytes(yaml.safe_dump(small_job_dict(real_data)).encode() + b"# caf\xe9\n")
     elif case == "a folder":
         path.mkdir()
     else:
         key, value = case.split(": ", 1)
-        d = _cfg_dict(real_data)
+        d = small_job_dict(real_data)
         *parents, leaf = key.split(".")
         node = d
         for k in parents:
@@ -329,11 +305,9 @@ def _shift_one_part(folder: Path, along_ray: bool = False) -> tuple[str, int, st
 
 
 @pytest.fixture(scope="module")
-def clean_set(real_data, tmp_path_factory):
-    tmp = tmp_path_factory.mktemp("clean")
-    out = tmp / "out"
-    generate(load_config(_config(tmp, real_data)), out, workers=1, progress=False)
-    return out
+def clean_set(small_job):
+    """The session's small job (tests/conftest.py): the tests copy it before changing it."""
+    return small_job[1]
 
 
 @pytest.fixture(scope="module")
