@@ -2,7 +2,8 @@
 
 Makes a few samples (bundled assets, 640x480, as ``bench/generate.py``), then times
 ``reart_data.shards.encode_sample`` member by member, and for the PNG maps (colour, depth, ids,
-NOCS preview) and the NOCS EXR every lossless option tried: ms per image (median of ``--repeat``)
+NOCS preview: ours, libdeflate at other levels, OpenCV's libpng + zlib) and the NOCS EXR every
+lossless option tried: ms per image (median of ``--repeat``)
 and kB per image. Every option is checked to decode bit for bit. Run:
 ``.venv/bin/python bench/encode.py [--images 8] [--repeat 5]``.
 """
@@ -24,19 +25,32 @@ import numpy as np
 REPO = Path(__file__).resolve().parents[1]
 
 _P = cv2
-PNG_OPTIONS = {  # name: imencode params (the first is what reart_data.image_io writes)
-    "L1 rle sub (ours)": [_P.IMWRITE_PNG_COMPRESSION, 1, _P.IMWRITE_PNG_STRATEGY, _P.IMWRITE_PNG_STRATEGY_RLE,
-                          _P.IMWRITE_PNG_FILTER, _P.IMWRITE_PNG_FILTER_SUB],
-    "L0 (stored)": [_P.IMWRITE_PNG_COMPRESSION, 0],
-    "L1": [_P.IMWRITE_PNG_COMPRESSION, 1],
-    "L3": [_P.IMWRITE_PNG_COMPRESSION, 3],
-    "L6": [_P.IMWRITE_PNG_COMPRESSION, 6],
-    "L1 rle up": [_P.IMWRITE_PNG_COMPRESSION, 1, _P.IMWRITE_PNG_STRATEGY, _P.IMWRITE_PNG_STRATEGY_RLE,
-                  _P.IMWRITE_PNG_FILTER, _P.IMWRITE_PNG_FILTER_UP],
-    "L1 rle none": [_P.IMWRITE_PNG_COMPRESSION, 1, _P.IMWRITE_PNG_STRATEGY, _P.IMWRITE_PNG_STRATEGY_RLE,
-                    _P.IMWRITE_PNG_FILTER, _P.IMWRITE_PNG_FILTER_NONE],
-    "L1 huffman": [_P.IMWRITE_PNG_COMPRESSION, 1, _P.IMWRITE_PNG_STRATEGY, _P.IMWRITE_PNG_STRATEGY_HUFFMAN_ONLY],
+CV2_PNG_OPTIONS = {  # name: OpenCV (libpng + zlib) imencode params; the first is what was written before libdeflate
+    "cv2 L1 rle sub": [_P.IMWRITE_PNG_COMPRESSION, 1, _P.IMWRITE_PNG_STRATEGY, _P.IMWRITE_PNG_STRATEGY_RLE,
+                       _P.IMWRITE_PNG_FILTER, _P.IMWRITE_PNG_FILTER_SUB],
+    "cv2 L0 (stored)": [_P.IMWRITE_PNG_COMPRESSION, 0],
+    "cv2 L1": [_P.IMWRITE_PNG_COMPRESSION, 1],
+    "cv2 L3": [_P.IMWRITE_PNG_COMPRESSION, 3],
+    "cv2 L1 rle up": [_P.IMWRITE_PNG_COMPRESSION, 1, _P.IMWRITE_PNG_STRATEGY, _P.IMWRITE_PNG_STRATEGY_RLE,
+                      _P.IMWRITE_PNG_FILTER, _P.IMWRITE_PNG_FILTER_UP],
+    "cv2 L1 rle none": [_P.IMWRITE_PNG_COMPRESSION, 1, _P.IMWRITE_PNG_STRATEGY, _P.IMWRITE_PNG_STRATEGY_RLE,
+                        _P.IMWRITE_PNG_FILTER, _P.IMWRITE_PNG_FILTER_NONE],
 }
+
+
+def png_options(level: int) -> dict:
+    """name -> encoder of an RGB or grey raster: ours (``image_io.encode_png`` at this kind's
+    ``level``), libdeflate at the other levels, and OpenCV's (BGR handed over, as it wants)."""
+    from reart_data import image_io
+
+    out = {f"libdeflate L{level} sub (ours)": lambda im: image_io.encode_png(im, level)}
+    for other in (1, 2, 3, 6):
+        if other != level:
+            out[f"libdeflate L{other} sub"] = lambda im, lv=other: image_io.encode_png(im, lv)
+    for name, params in CV2_PNG_OPTIONS.items():
+        out[name] = lambda im, params=params: cv2.imencode(
+            ".png", im if im.ndim == 2 else np.ascontiguousarray(im[..., ::-1]), params)[1].tobytes()
+    return out
 
 
 def make_samples(n: int):
@@ -95,26 +109,28 @@ def main() -> None:
         ("part.png", lambda s: image_io.encode_label_png(s.part)),
         ("nocs.exr (object box)", lambda s: image_io.encode_exr(s.nocs, window=finite_box(s.nocs) or (0, 0, 1, 1))),
         ("nocs.exr (whole image)", lambda s: image_io.encode_exr(s.nocs)),
-        ("nocs.png (incl. preview)", lambda s: image_io.encode_color(nocs_preview(s.nocs))),
+        ("nocs.png (incl. preview)",
+         lambda s: image_io.encode_color(nocs_preview(s.nocs), png_level=image_io.PNG_LEVEL_MAP)),
         ("json", lambda s: encode_labels(s.labels)),
     ]:
         ms, kb, _ = timed(fn, samples, args.repeat)
         print(f"  {name:26s} {ms:6.2f} ms {kb:8.1f} kB")
 
-    rasters = {
-        "rgb": [np.ascontiguousarray(s.rgb[..., ::-1]) for s in samples],
-        "depth": [cv2.imdecode(np.frombuffer(image_io.encode_depth_png(s.depth), np.uint8), -1) for s in samples],
-        "instance": [s.instance for s in samples],
-        "nocs preview": [np.ascontiguousarray(nocs_preview(s.nocs)[..., ::-1]) for s in samples],
+    rasters = {  # kind: (images in PNG channel order, the level ours uses)
+        "rgb": ([s.rgb for s in samples], image_io.PNG_LEVEL_IMAGE),
+        "depth": ([image_io.decode_uint16_png(image_io.encode_depth_png(s.depth)) for s in samples],
+                  image_io.PNG_LEVEL_IMAGE),
+        "instance": ([s.instance for s in samples], image_io.PNG_LEVEL_MAP),
+        "nocs preview": ([nocs_preview(s.nocs) for s in samples], image_io.PNG_LEVEL_MAP),
     }
     print("PNG options (ms / kB per image; all decode bit for bit):")
-    for kind, images in rasters.items():
+    for kind, (images, level) in rasters.items():
         cells = []
-        for opt, params in PNG_OPTIONS.items():
-            ms, kb, out = timed(lambda im, params=params: cv2.imencode(".png", im, params)[1].tobytes(),
-                                images, args.repeat)
+        for opt, fn in png_options(level).items():
+            ms, kb, out = timed(fn, images, args.repeat)
             for im, b in zip(images, out, strict=True):
-                assert np.array_equal(cv2.imdecode(np.frombuffer(b, np.uint8), cv2.IMREAD_UNCHANGED), im), opt
+                back = cv2.imdecode(np.frombuffer(b, np.uint8), cv2.IMREAD_UNCHANGED)
+                assert np.array_equal(back if back.ndim == 2 else back[..., ::-1], im), opt
             cells.append(f"{opt} {ms:.1f}/{kb:.0f}")
         print(f"  {kind:13s} " + " | ".join(cells))
     print("NOCS float32 EXR compressions (ms / kB per image; all decode bit for bit):")

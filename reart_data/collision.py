@@ -239,8 +239,8 @@ def package_pieces(urdf: str | Path) -> dict[str, list[trimesh.Trimesh]]:
 def _is_convex(mesh: trimesh.Trimesh) -> bool:
     if not mesh.is_watertight:
         return False
-    try:
-        hull = mesh.convex_hull.volume
+    try:  # qhull's own volume: a tenth of the time of building trimesh's hull mesh (per piece, per load)
+        hull = float(ConvexHull(np.asarray(mesh.vertices, dtype=float)).volume)
     except (QhullError, ValueError):
         return False
     return bool(hull > 0 and abs(abs(mesh.volume) - hull) <= 1e-3 * hull)

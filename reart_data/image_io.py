@@ -12,6 +12,8 @@ from __future__ import annotations
 
 import logging
 import re
+import struct
+import zlib
 from pathlib import Path
 
 import cv2
@@ -24,12 +26,17 @@ log = logging.getLogger(__name__)
 
 COLOR_SUFFIXES = (".png", ".jpg", ".jpeg", ".ppm")
 _MAX_U16 = 65535
-# Every PNG we write: zlib level 1, run-length strategy, "sub" row filter. Measured on generated
-# samples (bench/encode.py) this is the fastest exact choice at the smallest size for colour, depth
-# and id maps alike (higher levels cost 2-10x the time for < 5 % fewer bytes; other filters are no
-# faster). It is also OpenCV's default today: pinned so that the bytes do not change with it.
-_PNG_PARAMS = [cv2.IMWRITE_PNG_COMPRESSION, 1, cv2.IMWRITE_PNG_STRATEGY, cv2.IMWRITE_PNG_STRATEGY_RLE,
-               cv2.IMWRITE_PNG_FILTER, cv2.IMWRITE_PNG_FILTER_SUB]
+# Every PNG we write (:func:`encode_png`): the "sub" row filter on every row, then one zlib stream
+# from libdeflate (the ``deflate`` package) at level 1 for colour and depth, 2 for label maps
+# (mostly long runs, where level 2 is both smaller and faster). Measured on generated samples
+# (``bench/encode.py``): about twice as fast as OpenCV's libpng + zlib at its fastest exact
+# settings (level 1, run-length strategy, "sub" filter: what was written before), within 11 % of
+# its bytes. libdeflate's output depends only on its version, the level and the
+# input (no CPU-dependent paths), so the bytes are the same on every machine; pinned in
+# pyproject.toml so that they do not change with it.
+PNG_LEVEL_IMAGE = 1
+PNG_LEVEL_MAP = 2
+_PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 
 
 # --------------------------------------------------------------------------------------- helpers
@@ -57,9 +64,8 @@ def _decode(path: Path) -> np.ndarray:
 
 
 def _encode_bytes(suffix: str, img: np.ndarray, where: str | Path, params: list[int] | None = None) -> bytes:
+    """OpenCV's encoder for the formats other than PNG (JPEG, PPM)."""
     suffix = suffix.lower()
-    if params is None and suffix == ".png":
-        params = _PNG_PARAMS
     try:
         ok, buf = cv2.imencode(suffix, img, params or [])
     except cv2.error as e:
@@ -67,6 +73,35 @@ def _encode_bytes(suffix: str, img: np.ndarray, where: str | Path, params: list[
     if not ok:
         raise InputError(f"cannot encode as {suffix!r}", where)
     return buf.tobytes()
+
+
+def _png_chunk(tag: bytes, data: bytes) -> bytes:
+    return struct.pack(">I", len(data)) + tag + data + struct.pack(">I", zlib.crc32(data, zlib.crc32(tag)))
+
+
+def encode_png(img: np.ndarray, level: int = PNG_LEVEL_IMAGE, where: str | Path = "<bytes>") -> bytes:
+    """PNG bytes of ``(H, W) uint8|uint16`` (grey) or ``(H, W, 3) uint8`` (RGB, in that order):
+    8-bit or 16-bit (big-endian, as PNG stores it), every row "sub"-filtered, the rows compressed
+    as one zlib stream by libdeflate at ``level``; no other chunks (see ``PNG_LEVEL_IMAGE``)."""
+    import deflate
+
+    if img.dtype not in (np.uint8, np.uint16) or not (img.ndim == 2 or (img.ndim == 3 and img.shape[2] == 3)):
+        raise InputError(f"PNG needs (H, W) or (H, W, 3) uint8/uint16, got {img.shape} {img.dtype}", where)
+    if min(img.shape[:2]) <= 0:
+        raise InputError(f"cannot encode an empty image as PNG (shape {img.shape})", where)
+    H, W = img.shape[:2]
+    channels = 1 if img.ndim == 2 else img.shape[2]
+    rows = img.reshape(H, W * channels)
+    if img.dtype == np.uint16:
+        rows = rows.astype(">u2").view(np.uint8)
+    bpp = channels * img.dtype.itemsize  # bytes per pixel: "sub" subtracts the pixel to the left
+    filtered = np.empty((H, rows.shape[1] + 1), np.uint8)
+    filtered[:, 0] = 1  # filter type 1: sub
+    filtered[:, 1:bpp + 1] = rows[:, :bpp]
+    np.subtract(rows[:, bpp:], rows[:, :-bpp], out=filtered[:, bpp + 1:])  # modulo 256, as PNG wants
+    header = struct.pack(">IIBBBBB", W, H, 8 * img.dtype.itemsize, 2 if channels == 3 else 0, 0, 0, 0)
+    return (_PNG_SIGNATURE + _png_chunk(b"IHDR", header)
+            + _png_chunk(b"IDAT", deflate.zlib_compress(filtered, level)) + _png_chunk(b"IEND", b""))
 
 
 def _require_array(a: object, path: Path, what: str) -> np.ndarray:
@@ -106,13 +141,16 @@ def save_color(path: str | Path, rgb: np.ndarray, *, jpeg_quality: int = 95) -> 
 
 
 def encode_color(rgb: np.ndarray, suffix: str = ".png", where: str | Path = "<bytes>", *,
-                 jpeg_quality: int = 95) -> bytes:
-    """:func:`save_color` into memory: the encoded bytes of ``(H, W, 3) uint8`` RGB."""
+                 jpeg_quality: int = 95, png_level: int = PNG_LEVEL_IMAGE) -> bytes:
+    """:func:`save_color` into memory: the encoded bytes of ``(H, W, 3) uint8`` RGB (``png_level``:
+    see :func:`encode_png`)."""
     rgb = _require_array(rgb, where, "colour")
     if rgb.dtype != np.uint8 or rgb.ndim != 3 or rgb.shape[2] != 3:
         raise InputError(f"colour must be (H, W, 3) uint8 RGB, got {rgb.shape} {rgb.dtype}", where)
     if suffix.lower() not in COLOR_SUFFIXES:
         raise InputError(f"unknown colour image suffix {suffix!r} (use one of {COLOR_SUFFIXES})", where)
+    if suffix.lower() == ".png":
+        return encode_png(rgb, png_level, where)
     is_jpeg = suffix.lower() in (".jpg", ".jpeg")
     params = [cv2.IMWRITE_JPEG_QUALITY, int(jpeg_quality)] if is_jpeg else None
     return _encode_bytes(suffix, np.ascontiguousarray(rgb[..., ::-1]), where, params)
@@ -183,7 +221,7 @@ def encode_depth_png(depth_m: np.ndarray, scale: float = 0.001, where: str | Pat
         raise InputError(f"depth {np.nanmax(d[valid]):.3f} m exceeds the uint16 range of this scale "
                          f"({_MAX_U16 * scale:.3f} m at {scale} m per unit)", path)
     np.maximum(units, 1.0, out=units, where=valid)
-    return _encode_bytes(".png", units.astype(np.uint16), path)
+    return encode_png(units.astype(np.uint16), PNG_LEVEL_IMAGE, path)
 
 
 def load_label_png(path: str | Path) -> np.ndarray:
@@ -215,7 +253,7 @@ def encode_label_png(labels: np.ndarray, where: str | Path = "<bytes>") -> bytes
         raise InputError(f"label map must be (H, W) integers, got {labels.shape} {labels.dtype}", path)
     if labels.size and (int(labels.min()) < 0 or int(labels.max()) > _MAX_U16):
         raise InputError(f"label ids must be in 0..{_MAX_U16}, got {labels.min()}..{labels.max()}", path)
-    return _encode_bytes(".png", labels.astype(np.uint16), path)
+    return encode_png(labels.astype(np.uint16), PNG_LEVEL_MAP, path)
 
 
 # ------------------------------------------------------------------------------------ 16-bit PGM

@@ -78,7 +78,8 @@ def encode_sample(sample: Sample) -> dict[str, bytes]:
         "instance.png": image_io.encode_label_png(sample.instance, where),
         "part.png": image_io.encode_label_png(sample.part, where),
         "nocs.exr": image_io.encode_exr(sample.nocs.astype(np.float32, copy=False), where, box or (0, 0, 1, 1)),
-        "nocs.png": image_io.encode_color(nocs_preview(sample.nocs, box), ".png", where),
+        "nocs.png": image_io.encode_color(nocs_preview(sample.nocs, box), ".png", where,
+                                          png_level=image_io.PNG_LEVEL_MAP),
         "json": encode_labels(sample.labels),
     }
 

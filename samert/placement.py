@@ -70,6 +70,7 @@ from reart_data.categories import PLACED_SIZE_M
 from reart_data.collision import (
     ConvexPieces,
     DecompositionParams,
+    collision_cache_dir,
     convex_pieces,
     merged_mesh,
     package_pieces,
@@ -162,6 +163,7 @@ class PreparedModel:
     pieces: dict[str, ConvexPieces]
     size_range: tuple[float, float]
     decompose_seconds: float = 0.0
+    _smallest: tuple[Polygon, float] | None = field(default=None, repr=False)
 
     @property
     def diagonal(self) -> float:
@@ -177,6 +179,15 @@ class PreparedModel:
         """Model-frame xy footprint (convex hull of the collision points, metres) and lowest z."""
         pts = self.collision_points(q, m_per_unit)
         return _hull2d(pts[:, :2]), float(pts[:, 2].min())
+
+    def smallest_footprint(self) -> tuple[Polygon, float]:
+        """The footprint at rest and at the smallest size, and the radius of the largest disc inside
+        it (metres): what decides whether the model fits a desk at all. The same for every scene,
+        so computed once."""
+        if self._smallest is None:
+            fp, _ = self.footprint(self.model.rest_state(), self.size_range[0] / self.diagonal)
+            self._smallest = (fp, _inradius(fp))
+        return self._smallest
 
 
 def prepare_model(entry: ModelEntry, params: PlacementParams, cache: str | Path | None = None
@@ -202,6 +213,30 @@ def prepare_model(entry: ModelEntry, params: PlacementParams, cache: str | Path 
     if not any(piece_inertia(p, 1.0, 1.0) for p in pieces.values()):
         raise InputError("its collision pieces have no volume: cannot simulate", entry.id)
     return PreparedModel(entry, model, pieces, rng, time.perf_counter() - t0)
+
+
+_PREPARED: dict[tuple, PreparedModel] = {}  # this process's last prepared models (prepared_once)
+_PREPARED_KEEP = 32
+
+
+def prepared_once(entry: ModelEntry, params: PlacementParams, cache: str | Path | None = None) -> PreparedModel:
+    """:func:`prepare_model`, kept in this process for the same model files (each file's name, size
+    and modification time), entry and preparation parameters: a job prepares its models once to
+    check them and again in its worker, which is this process with one worker (the last
+    ``_PREPARED_KEEP`` are kept)."""
+    folder = Path(entry.urdf).parent
+    stamp = tuple((str(f), st.st_size, st.st_mtime_ns) for f in sorted(folder.rglob("*")) if f.is_file()
+                  for st in [f.stat()])  # the folder is the model, as for the job's content digest
+    key = (entry, stamp, params.size_range(entry.category), params.package_collision, params.decomposition,
+           str(cache if cache is not None else collision_cache_dir()))
+    kept = _PREPARED.get(key)
+    if kept is None or not all(Path(f).is_file() for p in kept.pieces.values() for f in p.obj_paths):
+        # (physics loads the pieces from the cache's files: a cleared cache prepares again)
+        prep = prepare_model(entry, params, cache)
+        while len(_PREPARED) >= _PREPARED_KEEP:
+            _PREPARED.pop(next(iter(_PREPARED)))
+        _PREPARED[key] = prep
+    return _PREPARED[key]
 
 
 def sample_joint_state(model: ArticulatedModel, mode: str, rng: np.random.Generator) -> dict[str, float]:
@@ -302,7 +337,7 @@ class ScenePlacer:
     def prepared(self) -> list[PreparedModel]:
         """Every usable model, prepared (loads and decomposes what is not yet)."""
         out = _prepare_each(self.entries, self._prepared, self.excluded, "model",
-                            lambda e: prepare_model(e, self.params, self.cache))
+                            lambda e: prepared_once(e, self.params, self.cache))
         if not out:
             raise InputError("no usable model: " + "; ".join(self.excluded.values()))
         return out
@@ -340,11 +375,11 @@ class ScenePlacer:
         fitting = []
         free_r = _inradius(free)
         for m in models:
-            fp, _ = m.footprint(m.model.rest_state(), m.size_range[0] / m.diagonal)
-            if fp.area > free.area or _inradius(fp) > free_r:
+            fp, fp_r = m.smallest_footprint()
+            if fp.area > free.area or fp_r > free_r:
                 skipped[m.entry.id] = (
                     f"too big for this desk: at its smallest size ({m.size_range[0]:.2f} m) its footprint "
-                    f"is {fp.area:.4f} m^2 holding a {2 * _inradius(fp):.3f} m disc; the free region is "
+                    f"is {fp.area:.4f} m^2 holding a {2 * fp_r:.3f} m disc; the free region is "
                     f"{free.area:.4f} m^2 and holds no disc over {2 * free_r:.3f} m")
                 log.info("%s: model %s %s", name, m.entry.id, skipped[m.entry.id])
             else:

@@ -63,6 +63,15 @@ def _amodal_fields(sil: Silhouette) -> dict:
             "pixels_truncated": int(sil.truncated), "bbox_all": None if sil.box is None else list(sil.box)}
 
 
+def _drawn_box(render_depth: np.ndarray) -> tuple[slice, slice] | None:
+    """The rows and columns around a render's drawn (finite-depth) pixels; None if none."""
+    drawn = np.isfinite(render_depth)
+    rows, cols = np.flatnonzero(drawn.any(axis=1)), np.flatnonzero(drawn.any(axis=0))
+    if len(rows) == 0:
+        return None
+    return slice(int(rows[0]), int(rows[-1]) + 1), slice(int(cols[0]), int(cols[-1]) + 1)
+
+
 def sample_key(index: int) -> str:
     return f"{index:08d}"
 
@@ -180,13 +189,18 @@ class SampleMaker:
             rgb_obj = match_brightness(rgb_obj, visible, frame.color, p.brightness_match)
         rgb = blend_colour(rgb_obj, background, visible, p.composite.edge_sigma_px)
         depth = frame.depth.copy()
-        depth[visible] = out.depth[visible]
-        depth = sensor_depth(depth, visible, scene.intrinsics.fx, rng, p.sensor)
-        hidden = ~visible  # the render's own maps (fresh per render), hidden pixels cleared in place
         instance, part, nocs = out.instance_id, out.part_id, out.nocs
-        instance[hidden] = 0
-        part[hidden] = 0
-        nocs[hidden] = np.nan
+        # The render's own maps (fresh per render), hidden pixels cleared in place. Only inside the
+        # box of the drawn pixels: outside it nothing is visible and the maps are background already.
+        win = _drawn_box(out.depth)
+        if win is not None:
+            vis = visible[win]
+            depth[win][vis] = out.depth[win][vis]
+            hidden = ~vis
+            instance[win][hidden] = 0
+            part[win][hidden] = 0
+            nocs[win][hidden] = np.nan
+        depth = sensor_depth(depth, visible, scene.intrinsics.fx, rng, p.sensor)
         times["composite"] += time.perf_counter() - t0
 
         t0 = time.perf_counter()

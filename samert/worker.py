@@ -1,10 +1,11 @@
 """What a generation job needs before and inside its workers.
 
 :func:`prepare` runs once in the main process: it loads the model library and its split, opens
-or imports the backgrounds and analyses their desks (cached), so that bad input is reported
-before anything is written. :class:`JobWorker` runs in each worker process: it keeps one
-renderer, one physics world and the caches, and makes whole shards (:class:`ShardResult`; what
-the shards hold and their seeds: :mod:`samert.plan`). :class:`WorkerDied` and :class:`WorkerBug`
+or imports the backgrounds and analyses their desks (cached), then prepares the models (which may
+decompose them: the slow step last), so that bad input is reported before anything is written.
+:class:`JobWorker` runs in each worker process: it keeps one renderer, one physics world and the
+caches, and makes whole shards (:class:`ShardResult`; what the shards hold and their seeds:
+:mod:`samert.plan`). :class:`WorkerDied` and :class:`WorkerBug`
 are how a failed worker is reported.
 """
 
@@ -165,9 +166,8 @@ def prepare(cfg: JobConfig, progress: bool = True) -> dict:
     pool = {"seen": seen, "unseen": unseen, "all": seen + unseen}[cfg.models.split]
     if not pool:
         raise InputError(f"no {cfg.models.split} models to draw from", cfg.models.library)
-    left_out = unusable_models(cfg, pool)
-    pool = [e for e in pool if e.id not in left_out]
-    seen, unseen = ([e for e in group if e.id not in left_out] for group in (seen, unseen))
+    # The backgrounds before the models: preparing a model may decompose it (minutes, the first
+    # time), so a job refused for its backgrounds must be refused before that.
     lib = background_library(cfg, progress)
     results = analyse_library(lib, cfg.desk_params(), ids=cfg.backgrounds.ids or None, progress=progress)
     usable = [r.id for r in results if r.ok]
@@ -182,6 +182,9 @@ def prepare(cfg: JobConfig, progress: bool = True) -> dict:
         raise InputError(f"no usable backgrounds: {first}{more}", cfg.backgrounds.library)
     for id_, why in skipped:
         log.warning("background %s skipped: %s", id_, why)
+    left_out = unusable_models(cfg, pool)
+    pool = [e for e in pool if e.id not in left_out]
+    seen, unseen = ([e for e in group if e.id not in left_out] for group in (seen, unseen))
     content = {"models": {e.id: folder_digest(Path(e.urdf).parent) for e in pool},
                "backgrounds": {r.id: folder_digest(lib.root / r.path, r.to_dict())
                                for r in lib.records if r.id in set(usable)}}
@@ -237,6 +240,7 @@ class JobWorker:
         self._frames: dict[str, object] = {}
         self._desks: dict[str, object] = {}
         self._arrangement: tuple[int, object, str] | None = None  # (group start, scene, background id)
+        self._feet: tuple[object, str, tuple] | None = None  # (settled scene, its desk, _footprints of it)
 
     def frame_and_desk(self, id_: str):
         if id_ not in self._frames:
@@ -344,26 +348,18 @@ class JobWorker:
         and spot), or None if some instance finds no spot inside that desk's free region clear of
         the others. Every instance rests on the desk alone (placement rejects any that rests on
         another), so a settled pose turned about the plane normal and shifted stays at rest."""
-        import shapely
         from shapely import affinity
 
-        from reart_data.transforms import apply, axis_angle, invert, make_T
+        from reart_data.transforms import axis_angle, make_T
 
-        _, desk_a = self.frame_and_desk(from_id)
         _, desk_b = self.frame_and_desk(to_id)
-        T_a_cam = invert(desk_a.T_cam_desk)
-        prepared = {("articulated", p.entry.id): p for p in self.placer.prepared()}
-        prepared |= {("distractor", p.entry.id): p for p in self.placer.prepared_distractors()}
+        T_a_cam, feet = self._footprints(scene, from_id)
         gap = self.placer.params.gap_m
         free = desk_b.free_region(gap)
         if free.is_empty:
             return None
         placed, moved_instances = [], []
-        for inst in scene.instances:
-            prep = prepared[inst.kind, inst.model_id]
-            pts = apply(T_a_cam @ inst.T_cam_model, prep.collision_points(inst.joint_state, inst.m_per_unit))
-            foot = shapely.MultiPoint(pts[:, :2]).convex_hull
-            center = np.asarray(foot.centroid.coords[0])
+        for inst, (foot, center) in zip(scene.instances, feet, strict=True):
             for spot in desk_b.sample_free(20, gap, rng):
                 yaw = float(rng.uniform(-np.pi, np.pi))
                 moved = affinity.translate(affinity.rotate(foot, yaw, origin=tuple(center), use_radians=True),
@@ -378,6 +374,30 @@ class JobWorker:
             moved_instances.append(inst.moved(desk_b.T_cam_desk @ G @ T_a_cam))
         return dataclasses.replace(scene, instances=moved_instances, intrinsics=desk_b.intrinsics,
                                    desk_plane=DeskPlane.of(desk_b), stats=dict(scene.stats, replaced_from=from_id))
+
+    def _footprints(self, scene, home: str):
+        """``(T_home_cam, [(footprint, centroid), ...])``: each settled instance's footprint on its
+        home desk (the convex hull of its collision points in that desk's frame, xy, metres) and
+        the footprint's centroid. The same for every re-placement of an arrangement: kept for the
+        current one."""
+        import shapely
+
+        from reart_data.transforms import apply, invert
+
+        if self._feet is not None and self._feet[0] is scene and self._feet[1] == home:
+            return self._feet[2]
+        _, desk_a = self.frame_and_desk(home)
+        T_a_cam = invert(desk_a.T_cam_desk)
+        prepared = {("articulated", p.entry.id): p for p in self.placer.prepared()}
+        prepared |= {("distractor", p.entry.id): p for p in self.placer.prepared_distractors()}
+        feet = []
+        for inst in scene.instances:
+            prep = prepared[inst.kind, inst.model_id]
+            pts = apply(T_a_cam @ inst.T_cam_model, prep.collision_points(inst.joint_state, inst.m_per_unit))
+            foot = shapely.multipoints(pts[:, :2]).convex_hull  # from the coordinates: no Point per row
+            feet.append((foot, np.asarray(foot.centroid.coords[0])))
+        self._feet = (scene, home, (T_a_cam, feet))
+        return self._feet[2]
 
 
 def sample_params(cfg: JobConfig):

@@ -1,7 +1,11 @@
-"""The shard encoders are exact and their bytes fixed: pinned PNG parameters, the whole-array depth
+"""The shard encoders are exact and their bytes fixed: the pinned PNG encoder (libdeflate), the whole-array depth
 conversion, the NOCS preview and EXR, and shards written from pre-encoded members (the writer thread)."""
 
 from __future__ import annotations
+
+import io
+import struct
+import zlib
 
 import cv2
 import numpy as np
@@ -25,19 +29,57 @@ def _rng():
     return np.random.default_rng(7)
 
 
-def test_pngs_use_the_pinned_parameters_and_decode_bit_for_bit():
+def _png_chunks(data: bytes) -> list[tuple[bytes, bytes]]:
+    assert data[:8] == b"\x89PNG\r\n\x1a\n"
+    out, i = [], 8
+    while i < len(data):
+        n = struct.unpack(">I", data[i:i + 4])[0]
+        tag, payload = data[i + 4:i + 8], data[i + 8:i + 8 + n]
+        assert struct.unpack(">I", data[i + 8 + n:i + 12 + n])[0] == zlib.crc32(tag + payload)
+        out.append((tag, payload))
+        i += 12 + n
+    return out
+
+
+def _sub_rows_reference(img: np.ndarray) -> bytes:
+    """PNG's "sub" filter by its definition, byte by byte: each byte minus the byte one pixel to its
+    left (0 at the row start) modulo 256, a filter-type byte 1 before each row; 16-bit big-endian."""
+    rows = img.astype(">u2").view(np.uint8) if img.dtype == np.uint16 else img
+    rows = rows.reshape(img.shape[0], -1)
+    bpp = rows.shape[1] // img.shape[1]
+    out = bytearray()
+    for row in rows.tolist():
+        out.append(1)
+        out += bytes((row[i] - (row[i - bpp] if i >= bpp else 0)) % 256 for i in range(len(row)))
+    return bytes(out)
+
+
+def test_pngs_are_sub_filtered_libdeflate_streams_that_decode_bit_for_bit():
+    import deflate
+    from PIL import Image
+
     rgb = _rng().integers(0, 256, (48, 64, 3), dtype=np.uint8)
     rgb[10:30, 5:40] = (200, 10, 30)  # runs, as in real images
     ids = np.zeros((48, 64), np.uint16)
     ids[5:20, 3:50], ids[25:40, 10:60] = 3, 65535
-    pinned = [cv2.IMWRITE_PNG_COMPRESSION, 1, cv2.IMWRITE_PNG_STRATEGY, cv2.IMWRITE_PNG_STRATEGY_RLE,
-              cv2.IMWRITE_PNG_FILTER, cv2.IMWRITE_PNG_FILTER_SUB]
-    data = image_io.encode_color(rgb)
-    assert data == cv2.imencode(".png", np.ascontiguousarray(rgb[..., ::-1]), pinned)[1].tobytes()
-    assert np.array_equal(image_io.decode_color(data), rgb)
-    data = image_io.encode_label_png(ids)
-    assert data == cv2.imencode(".png", ids, pinned)[1].tobytes()
-    assert np.array_equal(image_io.decode_label_png(data), ids)
+    depth = _rng().uniform(0.3, 2.0, (48, 64)).astype(np.float32)
+    units = np.rint(depth.astype(np.float64) / 0.001).astype(np.uint16)
+    for img, level, data in [(rgb, image_io.PNG_LEVEL_IMAGE, image_io.encode_color(rgb)),
+                             (ids, image_io.PNG_LEVEL_MAP, image_io.encode_label_png(ids)),
+                             (units, image_io.PNG_LEVEL_IMAGE, image_io.encode_depth_png(depth, 0.001))]:
+        chunks = _png_chunks(data)
+        assert [tag for tag, _ in chunks] == [b"IHDR", b"IDAT", b"IEND"]
+        W, H, bits, colour = struct.unpack(">IIBB", chunks[0][1][:10])
+        assert (H, W, bits, colour) == (*img.shape[:2], 8 * img.dtype.itemsize, 2 if img.ndim == 3 else 0)
+        rows = _sub_rows_reference(img)
+        assert zlib.decompress(chunks[1][1]) == rows
+        assert chunks[1][1] == deflate.zlib_compress(rows, level)  # the pinned encoder and level
+        back = cv2.imdecode(np.frombuffer(data, np.uint8), cv2.IMREAD_UNCHANGED)
+        assert np.array_equal(back if back.ndim == 2 else back[..., ::-1], img)
+        assert np.array_equal(np.asarray(Image.open(io.BytesIO(data))).astype(img.dtype), img)
+    assert np.array_equal(image_io.decode_color(image_io.encode_color(rgb)), rgb)
+    with pytest.raises(InputError, match="empty image"):
+        image_io.encode_label_png(np.zeros((0, 4), np.uint16))
 
 
 def _depth_units_reference(d: np.ndarray, scale: float) -> np.ndarray:

@@ -128,6 +128,7 @@ class RenderOutput:
 
     ``rgb`` uint8; ``depth`` float32 metres along the camera z axis (NaN where nothing was drawn);
     ``instance_id`` and ``part_id`` uint16 (0 = background); ``nocs`` float32 (NaN where no NOCS).
+    Where nothing was drawn every map holds its background value (colour 0, ids 0, NaN).
     """
 
     rgb: np.ndarray
