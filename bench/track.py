@@ -10,8 +10,11 @@ rotation / translation errors (median / max), joint error, share of frames withi
 per frame of propagation (odometry + touch-up; the first frame's fit apart).
 
 Run: ``REART_REAL_DATA=../shared/real .venv/bin/python bench/track.py [--frames 16] [--stride 3]
-[--seeds 3] [--subsample 1] [--gt-check 4]``. The last lines check the ground-truth camera poses
-against the real depth (frame-to-frame ICP), which bounds what the camera tracking error means.
+[--seeds 3] [--subsample 1] [--gt-check 4] [--clicks-px 5 15] [--baseline] [--only-clicks]``;
+``--baseline`` runs each click set again without the first fit's local-minimum escape
+(``FitSettings.escape_deg = 0``), the before / after of it in one process. The last lines check
+the ground-truth camera poses against the real depth (frame-to-frame ICP), which bounds what the
+camera tracking error means.
 """
 
 from __future__ import annotations
@@ -44,6 +47,12 @@ def main() -> int:
     ap.add_argument("--subsample", type=int, default=1, help="every n-th pixel (1: 640x480)")
     ap.add_argument("--seeds", type=int, default=3, help="click perturbations per run")
     ap.add_argument("--gt-check", type=int, default=4, help="frame pairs of the ground-truth check (0: none)")
+    ap.add_argument("--clicks-px", type=float, nargs="+", default=[5.0, 15.0],
+                    help="click perturbations (pixels) of the accuracy runs")
+    ap.add_argument("--baseline", action="store_true",
+                    help="also run each click set without the first fit's local-minimum escape "
+                         "(FitSettings.escape_deg = 0), for a before / after in one process")
+    ap.add_argument("--only-clicks", action="store_true", help="the click runs only (no wrong models, joint change)")
     args = ap.parse_args()
     root = os.environ.get("REART_REAL_DATA")
     if not root:
@@ -51,25 +60,28 @@ def main() -> int:
         return 2
     tt.STRIDE, tt.SUBSAMPLE = args.stride, args.subsample
     from reart_data.model import ArticulatedModel
-    from reart_data.track import ModelFitter, coarse_pose
+    from reart_data.track import FitSettings, ModelFitter, coarse_pose
 
     t0 = time.perf_counter()
     data = tt.semi_real(root, n_frames=args.frames)
     print(f"semi-real sequence: {args.frames} frames, stride {args.stride}, "
           f"{data.frames[0].width}x{data.frames[0].height}, made in {time.perf_counter() - t0:.1f} s")
     rows = []
-    for by in (5.0, 15.0):
-        for seed in range(args.seeds):
-            fitter, labels = tt.run_sequence(data, tt.perturbed(data.clicks_px, by, seed=seed))
-            errs = [tt.frame_errors(fitter, lab.fit.T_cam_model, lab.fit.q, data, lab.index) for lab in labels]
-            odo, fit, both = propagation_seconds(labels)
-            first = labels[0].fit
-            rows.append(tt.table_row(f"{by:.0f}px seed {seed}", errs, labels, tt.camera_errors(labels, data))
-                        + f" | first fit residual {first.residual_mm:.2f} mm, inliers {first.inlier_share:.3f}"
-                        + (f" POOR ({first.reason})" if first.poor else "")
-                        + f" | propagation {both:.2f} s/frame (odometry {odo:.2f}, touch-up {fit:.2f}),"
-                          f" first frame {labels[0].seconds['fit']:.1f} s")
-            print(rows[-1], flush=True)
+    variants = [("", None)] + ([(" no escape", FitSettings(escape_deg=0.0))] if args.baseline else [])
+    for by, seed, (tag, settings) in ((b, s, v) for b in args.clicks_px for s in range(args.seeds) for v in variants):
+        fitter, labels = tt.run_sequence(data, tt.perturbed(data.clicks_px, by, seed=seed), settings=settings)
+        errs = [tt.frame_errors(fitter, lab.fit.T_cam_model, lab.fit.q, data, lab.index) for lab in labels]
+        odo, fit, both = propagation_seconds(labels)
+        first = labels[0].fit
+        rows.append(tt.table_row(f"{by:.0f}px seed {seed}{tag}", errs, labels, tt.camera_errors(labels, data))
+                    + f" | first fit residual {first.residual_mm:.2f} mm (depth noise there "
+                      f"{first.depth_sigma_mm:.1f} mm), inliers {first.inlier_share:.3f}"
+                    + (f" POOR ({first.reason})" if first.poor else "")
+                    + f" | propagation {both:.2f} s/frame (odometry {odo:.2f}, touch-up {fit:.2f}),"
+                      f" first frame {labels[0].seconds['fit']:.1f} s")
+        print(rows[-1], flush=True)
+    if args.only_clicks:
+        return 0
     box = ArticulatedModel.from_urdf(tt.BOX)
     for name in ("stapler/stapler_01", "drawer/drawer_01", "scissors/scissors_01", "cutter/cutter_01"):
         wrong = ArticulatedModel.from_urdf(ROOT / "assets/models" / name / "model.urdf")

@@ -237,12 +237,17 @@ def _add_label_sequence(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("label-sequence", help=text, description=text)
     p.add_argument("sequence", type=Path, help="folder of RGB-D frames in a known layout")
     p.add_argument("--layout", required=True, help="frame layout (reart, 7scenes, ucn, tum, bop, generic, ...)")
-    p.add_argument("--model", type=Path, required=True, help="exported model package (its folder or URDF)")
-    p.add_argument("--clicks", nargs="+", required=True, metavar="U,V:X,Y,Z",
-                   help=">= 3 pairs on the first frame: pixel u,v and the model-frame point x,y,z (metres)")
-    p.add_argument("--joint", nargs="*", metavar="NAME=VALUE", help="joint states the first fit starts from")
-    p.add_argument("--correct", action="append", metavar="K:FIX",
-                   help="fix frame K and re-propagate from it: K:U,V:X,Y,Z;U,V:X,Y,Z;... or K:NAME=VALUE")
+    p.add_argument("--model", type=Path, required=True, action="append",
+                   help="exported model package (its folder or URDF); repeat for several objects, each "
+                        "followed by its --clicks (instance ids 1, 2, ... in this order)")
+    p.add_argument("--clicks", nargs="+", required=True, action="append", metavar="U,V:X,Y,Z",
+                   help=">= 3 pairs on the first frame: pixel u,v and the model-frame point x,y,z (metres); "
+                        "@FILE reads a click file (as `reart-data click-pairs` saves it); one --clicks per --model")
+    p.add_argument("--joint", nargs="*", metavar="NAME=VALUE",
+                   help="joint states the first fit starts from (for every model with that joint)")
+    p.add_argument("--correct", action="append", metavar="[M#]K:FIX",
+                   help="fix frame K and re-propagate from it: K:U,V:X,Y,Z;U,V:X,Y,Z;..., K:@FILE or K:NAME=VALUE; "
+                        "M# names the model (1-based; default 1)")
     p.add_argument("--out", type=Path, required=True, help="dataset folder to write (shards + manifest.json)")
     p.add_argument("--frames", help="START:STOP:STEP of the sequence's frames (default all)")
     p.add_argument("--pattern", help="only frame files matching this glob")
@@ -251,6 +256,9 @@ def _add_label_sequence(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--reanchor-every", type=int, default=5, help="frames between registrations to the anchor")
     p.add_argument("--min-inlier-share", type=float, default=0.97, help="a fit below this share is poor")
     p.add_argument("--max-residual-mm", type=float, default=6.0, help="a fit above this residual is poor")
+    p.add_argument("--depth-noise", default="0.0008,0.0012", metavar="S0,K",
+                   help="the depth sensor's noise sigma(z) = S0 + K z^2, metres (default: Kinect-class); beyond "
+                        "1.2 m the limits widen with it (residual 2.4 sigma, inlier band 4 sigma; docs/track.md)")
     p.add_argument("--keep-poor", action="store_true", help="write poor frames too (flagged in their labels)")
     p.add_argument("--force", action="store_true", help="replace a non-empty OUT")
     p.set_defaults(func=cmd_label_sequence)
@@ -262,9 +270,35 @@ def cmd_label_sequence(args: argparse.Namespace) -> int:
     return run_label_sequence(args)
 
 
+def _add_click_pairs(sub: argparse._SubParsersAction) -> None:
+    text = ("click the pairs of label-sequence's --clicks in the browser (a model point and its pixel), see the "
+            "fit, save them as a click file (docs/track.md)")
+    p = sub.add_parser("click-pairs", help=text, description=text)
+    p.add_argument("sequence", type=Path, help="folder of RGB-D frames in a known layout")
+    p.add_argument("--layout", required=True, help="frame layout (reart, 7scenes, ucn, tum, bop, generic, ...)")
+    p.add_argument("--model", type=Path, required=True, help="exported model package (its folder or URDF)")
+    p.add_argument("--out", type=Path, required=True, help="click file that Save writes (for --clicks @FILE)")
+    p.add_argument("--frame", type=int, default=0, help="which labelled frame (0: the first; K for --correct K:@FILE)")
+    p.add_argument("--frames", help="START:STOP:STEP of the sequence's frames, as label-sequence takes it")
+    p.add_argument("--pattern", help="only frame files matching this glob")
+    p.add_argument("--intrinsics", help="intrinsics file for a layout without them")
+    p.add_argument("--joint", nargs="*", metavar="NAME=VALUE", help="joint states the model is shown at")
+    p.add_argument("--scale", type=float, default=1.0, help="metres per model unit (default 1)")
+    p.add_argument("--host", default="127.0.0.1", help="address to listen on (default 127.0.0.1: this machine only)")
+    p.add_argument("--port", type=int, default=8080, help="port (default 8080)")
+    p.set_defaults(func=cmd_click_pairs)
+
+
+def cmd_click_pairs(args: argparse.Namespace) -> int:
+    from .track.cli import run_click_pairs
+
+    return run_click_pairs(args)
+
+
 #: The subcommands, in help order: each adds its parser (help, options, ``func``) to the subparsers.
 COMMANDS: tuple[Callable[[argparse._SubParsersAction], None], ...] = (
-    _add_validate, _add_show, _add_inspect, _add_demo, _add_export, _add_eval, _add_label_sequence)
+    _add_validate, _add_show, _add_inspect, _add_demo, _add_export, _add_eval, _add_label_sequence,
+    _add_click_pairs)
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -69,8 +69,9 @@ def _table(frame0):
 
 @lru_cache(maxsize=4)
 def semi_real(real_root: str, model_path: str = str(BOX), joint_change: bool = False,
-              n_frames: int = N_FRAMES) -> SemiReal:
-    """Composite ``model_path`` (fixed on the table) into the redkitchen frames, see the module doc."""
+              n_frames: int = N_FRAMES, stride: int | None = None) -> SemiReal:
+    """Composite ``model_path`` (fixed on the table) into the redkitchen frames (every ``stride``-th,
+    default ``STRIDE``), see the module doc."""
     from reart_data.frame import RGBDFrame
     from reart_data.model import ArticulatedModel
     from reart_data.rgbd import list_frames, load_frame
@@ -78,7 +79,7 @@ def semi_real(real_root: str, model_path: str = str(BOX), joint_change: bool = F
     from samert.sample import SampleMaker, SampleParams
     from samert.scene import DeskPlane, LightSpec, PlacedInstance, Scene
 
-    paths = list_frames(Path(real_root) / SEQ, "7scenes")[::STRIDE][:n_frames]
+    paths = list_frames(Path(real_root) / SEQ, "7scenes")[::stride or STRIDE][:n_frames]
     real = [load_frame(p, "7scenes") for p in paths]
     if SUBSAMPLE > 1:
         real = [subsample_frame(f, SUBSAMPLE) for f in real]
@@ -204,11 +205,11 @@ def table_row(name: str, errs: list[dict], labels, cam: np.ndarray | None) -> st
             f"{joint.max():.2f} deg | within limits {within:.0f} % | poor (left out) {flagged}{c}")
 
 
-def run_sequence(data: SemiReal, clicks_px: np.ndarray, model_path=BOX, clicks_model=None):
+def run_sequence(data: SemiReal, clicks_px: np.ndarray, model_path=BOX, clicks_model=None, settings=None):
     from reart_data.model import ArticulatedModel
     from reart_data.track import Correction, ModelFitter, SequenceLabeller
 
-    fitter = ModelFitter(ArticulatedModel.from_urdf(model_path))
+    fitter = ModelFitter(ArticulatedModel.from_urdf(model_path), settings=settings)
     model_pts = data.clicks_model if clicks_model is None else clicks_model
     labels = SequenceLabeller(fitter).label(data.frames, {0: Correction(clicks_px, model_pts)})
     return fitter, labels

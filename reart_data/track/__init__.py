@@ -4,7 +4,9 @@
                through the kinematic chain, limits kept; the fit's quality (residual, inlier share)
 ``propagate``  camera motion by RGB-D odometry, composed and re-anchored; per-frame touch-up; flags;
                corrections on any frame
-``output``     labelled frames as shard samples (docs/labels.md), marked ``real``
+``output``     labelled frames (one or several objects) as shard samples (docs/labels.md), marked ``real``
+``clicks``     click files (``--clicks @FILE``): the pairs and the joint states they assume
+``page``       ``reart-data click-pairs``: click the pairs in the browser, see the fit, save a click file
 
 Reads frames through :mod:`reart_data.rgbd` layouts and models through :mod:`reart_data.model`;
 renders with :mod:`reart_data.render`. Imports neither ``faom`` nor ``samert``.
@@ -59,7 +61,8 @@ def parse_states(texts: list[str]) -> dict[str, float]:
 
 def parse_correction(text: str) -> tuple[int, Correction]:
     """``"K:u,v:x,y,z;u,v:x,y,z;u,v:x,y,z"`` (new clicks on frame K) or ``"K:NAME=VALUE[,NAME=VALUE]"``
-    (joint states on frame K); K indexes the labelled frames from 0."""
+    (joint states on frame K) or ``"K:@FILE"`` (a click file, :mod:`.clicks`); K indexes the labelled
+    frames from 0."""
     k_text, sep, rest = str(text).partition(":")
     try:
         k = int(k_text)
@@ -67,6 +70,12 @@ def parse_correction(text: str) -> tuple[int, Correction]:
         k = -1
     if not sep or k < 0 or not rest:
         raise InputError(f"correction {text!r}: expected K:CLICKS (u,v:x,y,z;...) or K:NAME=VALUE[,...]")
+    if rest.startswith("@"):
+        from .clicks import load_clicks
+
+        clicks, states = load_clicks(rest[1:])
+        uv, xyz = parse_clicks(clicks)
+        return k, Correction(uv, xyz, parse_states(states))
     if "=" in rest:
         return k, Correction(q=parse_states(rest.split(",")))
     uv, xyz = parse_clicks(rest.split(";"))

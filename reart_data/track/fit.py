@@ -16,12 +16,14 @@ than a shrinking distance are dropped, the rest weighted by Huber; states are cl
 limits after each step.
 
 Fit quality (:class:`FitResult`), judged on the final render against the real depth, pixel by pixel
-along the rays: a model pixel *agrees* when the real depth is within ``inlier_m`` of the model's,
-*contradicts* when the real surface is further than that behind the model (the camera sees through
+along the rays: a model pixel *agrees* when the real depth is within a band of the model's
+(``inlier_m``, or ``band_sigmas`` times the sensor's depth noise at the model's median depth where
+that is wider), *contradicts* when the real surface is further than that behind the model (the camera sees through
 where the model claims to be), and is *hidden* when the real surface is in front (an occluder; not
 counted). ``inlier_share = agrees / (agrees + contradicts)``; ``residual_mm`` is the RMS of the
-depth differences of the agreeing pixels. A fit with too few pixels, a low share or a high residual
-is ``poor``, with the reason.
+depth differences of the agreeing pixels. A fit with too few pixels, a low share or a residual
+above ``max_residual_mm`` (or ``residual_sigmas`` times the noise, where larger) is ``poor``, with
+the reason.
 """
 
 from __future__ import annotations
@@ -58,11 +60,20 @@ class FitSettings:
     projective_iterations: int = 14    # the last ones pair each model pixel with the real point on its ray
     projective_gate_m: float = 0.03
     crop_margin_px: int = 40           # observed points within this of the model's screen box
-    inlier_m: float = 0.01             # quality: a model pixel agrees within this
+    inlier_m: float = 0.01             # quality: a model pixel agrees within this (at least) ...
     min_pixels: int = 150              # quality: fewer agreeing + contradicting pixels is poor
     min_inlier_share: float = 0.97
     max_hidden_share: float = 0.2      # quality: more model pixels behind real surfaces is poor
-    max_residual_mm: float = 6.0
+    max_residual_mm: float = 6.0       # ... and a residual above this (at least) is poor
+    escape_deg: float = 3.0            # first fits are nudged by this to leave a local minimum (0: not)
+    # The depth noise at the object's depth z: sigma(z) = noise_m + noise_per_m2 * z^2 (a Kinect-class
+    # structured-light / ToF sensor; samert's sensor model). The inlier band is at least band_sigmas
+    # sigma(z), the residual limit at least residual_sigmas sigma(z): the two constants above are this
+    # rule at 1.2 m, and a farther (noisier) object gets proportionally wider limits.
+    noise_m: float = 0.0008
+    noise_per_m2: float = 0.0012
+    band_sigmas: float = 4.0
+    residual_sigmas: float = 2.4
 
 
 @dataclass
@@ -75,6 +86,7 @@ class FitResult:
     inlier_share: float = 0.0
     pixels: int = 0                    # agreeing + contradicting model pixels
     hidden_share: float = 0.0          # model pixels behind a real occluder / all with depth
+    depth_sigma_mm: float = float("nan")   # the sensor's noise at the model's median depth (the limits' scale)
     iterations: int = 0
     poor: bool = True
     reason: str = ""
@@ -88,8 +100,8 @@ class FitResult:
 
     def summary(self) -> dict:
         return {"residual_mm": self.residual_mm, "inlier_share": self.inlier_share, "pixels": self.pixels,
-                "hidden_share": self.hidden_share, "iterations": self.iterations, "poor": self.poor,
-                "reason": self.reason}
+                "hidden_share": self.hidden_share, "depth_sigma_mm": self.depth_sigma_mm,
+                "iterations": self.iterations, "poor": self.poor, "reason": self.reason}
 
 
 def se3_exp(xi: np.ndarray) -> np.ndarray:
@@ -361,8 +373,8 @@ class ModelFitter:
                   starts: int = 4) -> FitResult:
         """:meth:`fit` where the joint states are not known (a first frame): short fits from ``q`` and
         from ``starts`` states spread over each joint's range (the others at ``q``); again from the
-        best one's base pose over a grid twice as fine; then full fits from the two best. Returns
-        the best by agreeing less contradicting pixels, then residual."""
+        best one's base pose over a grid twice as fine; then full fits from the two best; the best
+        by agreeing less contradicting pixels, then residual; then :meth:`escape` from it."""
         short = max(self.settings.iterations // 4, 5)
 
         def grid(q0: dict, n: int) -> list[dict]:
@@ -379,7 +391,40 @@ class ModelFitter:
         second = sorted((self.fit(frame, first.T_cam_model, qs, iterations=short)
                          for qs in grid(first.q, 2 * starts - 1)), key=FitResult.score.fget, reverse=True)
         fits = [self.fit(frame, r.T_cam_model, r.q) for r in second[:2]]
-        return max(fits, key=FitResult.score.fget)
+        return self.escape(frame, max(fits, key=FitResult.score.fget))
+
+    def escape(self, frame: RGBDFrame, fit: FitResult, step_deg: float | None = None,
+               rounds: int = 1) -> FitResult:
+        """Leave a local minimum of a converged fit: fits again (half as many iterations) from the
+        base turned by ``+-step_deg`` (default: ``escape_deg``) about each camera axis through the
+        object's centre, and from each joint moved by as much (a prismatic joint: the arc of that
+        turn at half the object's diagonal); a full fit from the best of them by
+        :attr:`FitResult.score` replaces ``fit`` when it scores higher (and the same again from
+        there, ``rounds`` times at most). A base tilted against a joint that compensates it (the
+        parts' union explains the depth nearly as well) is such a minimum: one nudge away from the
+        right fit, far from it for ICP."""
+        step = np.radians(self.settings.escape_deg if step_deg is None else step_deg)
+        if step <= 0:
+            return fit
+        norm = self.model.object_norm
+        for _ in range(rounds):
+            c = apply(fit.T_cam_model, norm.center * self.m_per_unit)
+            starts = []
+            for axis in np.eye(3):
+                for sign in (1.0, -1.0):
+                    R = make_T(axis_angle(axis, sign * step))
+                    starts.append((make_T(t=c) @ R @ make_T(t=-c) @ fit.T_cam_model, fit.q))
+            for name in self.joints:
+                d = step if self.model.joints[name].type != "prismatic" else step * norm.diagonal / 2
+                starts += [(fit.T_cam_model, {**fit.q, name: fit.q[name] + sign * d}) for sign in (1.0, -1.0)]
+            half = max(self.settings.iterations // 2, 5)
+            nudged = max((self.fit(frame, T, q, iterations=half) for T, q in starts), key=FitResult.score.fget)
+            best = self.fit(frame, nudged.T_cam_model, nudged.q)
+            if not best.score > fit.score:
+                break
+            log.debug("fit escaped a local minimum: score %.0f -> %.0f", fit.score[0], best.score[0])
+            fit = best
+        return fit
 
     @staticmethod
     def _projective(frame: RGBDFrame, P: np.ndarray, gate_m: float) -> tuple[np.ndarray, np.ndarray]:
@@ -417,14 +462,19 @@ class ModelFitter:
         out = self.render(frame.intrinsics, T_cam_model, qd)
         drawn = (out.part_id > 0) & np.isfinite(frame.depth)
         diff = frame.depth[drawn].astype(float) - out.depth[drawn].astype(float)  # real - model
-        agree = np.abs(diff) <= s.inlier_m
-        behind = diff > s.inlier_m
+        z = float(np.median(out.depth[drawn])) if drawn.any() else 0.0
+        sigma = s.noise_m + s.noise_per_m2 * z * z
+        band = max(s.inlier_m, s.band_sigmas * sigma)
+        max_res_mm = max(s.max_residual_mm, s.residual_sigmas * sigma * 1000.0)
+        agree = np.abs(diff) <= band
+        behind = diff > band
         n_agree, n_behind = int(agree.sum()), int(behind.sum())
         n = n_agree + n_behind
         res = FitResult(np.array(T_cam_model, float), qd)
         res.pixels = n
         res.inlier_share = n_agree / n if n else 0.0
-        res.hidden_share = float(np.mean(diff < -s.inlier_m)) if diff.size else 0.0
+        res.hidden_share = float(np.mean(diff < -band)) if diff.size else 0.0
+        res.depth_sigma_mm = sigma * 1000.0
         res.residual_mm = float(np.sqrt(np.mean(diff[agree] ** 2)) * 1000.0) if n_agree else float("nan")
         reasons = []
         if n < s.min_pixels:
@@ -434,8 +484,8 @@ class ModelFitter:
         if res.hidden_share > s.max_hidden_share:
             reasons.append(f"{100 * res.hidden_share:.0f} % of the model is behind real surfaces "
                            f"(> {100 * s.max_hidden_share:.0f} %)")
-        if not res.residual_mm <= s.max_residual_mm:
-            reasons.append(f"residual {res.residual_mm:.1f} mm > {s.max_residual_mm}")
+        if not res.residual_mm <= max_res_mm:
+            reasons.append(f"residual {res.residual_mm:.1f} mm > {max_res_mm:.1f}")
         res.poor = bool(reasons)
         res.reason = "; ".join(reasons)
         return res

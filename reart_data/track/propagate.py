@@ -116,7 +116,9 @@ def odometry(source: RGBDFrame, target: RGBDFrame, init: np.ndarray | None = Non
     ok, T, _ = o3d.pipelines.odometry.compute_rgbd_odometry(
         img(source), img(target), intr, np.eye(4) if init is None else np.asarray(init, float),
         o3d.pipelines.odometry.RGBDOdometryJacobianFromHybridTerm(), option)
-    return bool(ok), np.asarray(T, float)
+    # Open3D's parallel sums differ from run to run in the last bits (~1e-16), which the touch-ups'
+    # discrete choices (pairs, gates) amplify to ~1e-3: rounded to 1e-9 (a nanometre), runs agree.
+    return bool(ok), np.round(np.asarray(T, float), 9)
 
 
 def _step(a: np.ndarray, b: np.ndarray) -> tuple[float, float]:
