@@ -7,18 +7,22 @@ read in one place.
 **Guarded search** (:func:`refine_joint`): the current line and candidates near it (where the
 child is; :func:`candidate_lines`: the contact region's straight runs, the child's and parent's box
 edges and the lines through the child's box centre, the child's axis of rotational symmetry, the
-axis of the contact surface as a surface of revolution; for slides the box axes / face normals,
-the frame axes, the contact surface's normal and the child's symmetry axis) are each rated as they
-are and after the local fit below, with ``faom check``'s own measures
+axis of the contact surface as a surface of revolution, the lines the child's and the parent's
+contact normals meet along the snapped direction (:func:`_normals_meeting_lines`; polished on
+check's rating where the whole contact is kept about them: a cover on a drum); for slides the box
+axes / face normals, the frame axes, the contact surface's normal and the child's symmetry axis)
+are each rated as they are and after the local fit below, with ``faom check``'s own measures
 (:func:`faom.check.check_line`; over the current line's collision-free range when the limits are
 tightened afterwards); the best (passing first, then a line from the parts' geometry before the
-start left as it was, then the attachment cost for hinges, the rating for slides and continuous
-joints) must not be rated worse than the current line at check's resolution, else (revolute and
-continuous joints) the start's snapped direction through the start and through the lines the
-contact normals meet is polished on check's own rating (:func:`_rescue`), and failing that the
-current line is *kept* and the notes say why. Where the answer passes check and check also passes a line
+start left as it was, then the attachment cost for hinges, or the whole contact's drift
+(:meth:`ContactCost.whole`) where smaller, the rating for slides and continuous joints) must not
+be rated worse than the current line at check's resolution, else (revolute and continuous
+joints) the start's snapped direction through the start and through the lines the contact
+normals meet is polished on check's own rating (:func:`_rescue`), and failing that the current
+line is *kept* and the notes say why. Where the answer passes check and check also passes a line
 farther than ``ambiguous_deg`` / ``ambiguous_dist`` from it (one of the search, or a probe), the
-joint is *ambiguous* under check and refine says so (:attr:`LineFit.ambiguous`, the notes).
+joint is *ambiguous* under check and refine says so (:attr:`LineFit.ambiguous`, the notes, with
+what the annotator should do: look at the sweep, set the line by hand if it is wrong).
 
 The local fit:
 
@@ -177,6 +181,22 @@ class ContactCost:
         # far from any contact the weights vanish: penalise the lost support
         support = float(w.sum()) / max(1.0, 0.05 * len(self.pts))
         return total / len(self.qs) / diag + 0.01 * max(0.0, 1.0 - support)
+
+
+    def whole(self, origin: np.ndarray, axis: np.ndarray) -> float:
+        """The whole contact's drift about a line (fraction of the diagonal): the unweighted mean of
+        ``|d_q - d_0|`` over every contact sample and the cost's states. Near 0 where the child
+        touches its parent on a surface of revolution about the line (a cover on a drum), whatever
+        the distance from the contact to the line, which the weighted cost cannot see."""
+        a = unit(axis)
+        if not len(self.pts) or len(self.qs) == 0:
+            return 1.0
+        total = 0.0
+        for q in self.qs:
+            T = motion("revolute", origin, a, q)
+            d = self.sw._dist(self.sw._parent_scene, self.pts @ T[:3, :3].T + T[:3, 3])
+            total += float(np.abs(d - self.d0).mean())
+        return total / len(self.qs) / self.sw.diag
 
 
 def _closest(scene, pts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -530,6 +550,30 @@ def _polish_on_rating(sw: Sweeper, jtype: str, origin, axis, lower: float, upper
     return origin + (e1 * res.x[0] + e2 * res.x[1]) * diag
 
 
+def _snapped(sw: Sweeper, axis, opt: RefineOptions) -> np.ndarray:
+    """``axis`` snapped to the parts' directions as in the local fit (unchanged when none is near)."""
+    child_c, parent_c = axis_candidates(sw.moving_mesh), axis_candidates(sw.parent_mesh)
+    a, _, _ = snap_direction(axis, child_c + parent_c, opt.snap_deg,
+                             preferred=[np.eye(3)[i] for i in range(3)] + shared_directions(child_c, parent_c))
+    return a
+
+
+def _normals_meeting_lines(sw: Sweeper, origin, axis, opt: RefineOptions,
+                           a: np.ndarray | None = None) -> list[tuple[np.ndarray, np.ndarray, str]]:
+    """The lines along ``a`` (default: ``axis`` snapped) that the child's and the parent's contact
+    normals meet (:func:`_normals_meeting_line`), within ``opt.search_dist`` of the line
+    ``(origin, axis)`` where the child is."""
+    a = _snapped(sw, axis, opt) if a is None else a
+    pts = sw.moving_mesh.vertices if len(sw.moving_mesh.vertices) else sw.points
+    foot = origin + axis * ((pts.mean(axis=0) - origin) @ axis)
+    out = []
+    for who, mesh in (("child", sw.moving_mesh), ("parent", sw.parent_mesh)):
+        o = _normals_meeting_line(sw, mesh, a)
+        if o is not None and np.linalg.norm(np.cross(foot - o, a)) <= opt.search_dist * sw.diag:
+            out.append((o, a, f"the line the {who}'s contact normals meet"))
+    return out
+
+
 def _rescue(sw: Sweeper, jtype: str, origin, axis, lower: float, upper: float, rlo: float, rhi: float,
             r0, opt: RefineOptions):
     """Where no line of the search is rated by check at least as well as the start (revolute and
@@ -538,17 +582,9 @@ def _rescue(sw: Sweeper, jtype: str, origin, axis, lower: float, upper: float, r
     meet (:func:`_normals_meeting_line`, within ``opt.search_dist`` of the start where the child
     is), each polished on check's own rating; the best one check rates no worse than the start
     (``(fit, why, rating)``), or None."""
-    child_c, parent_c = axis_candidates(sw.moving_mesh), axis_candidates(sw.parent_mesh)
-    a, _, _ = snap_direction(axis, child_c + parent_c, opt.snap_deg,
-                             preferred=[np.eye(3)[i] for i in range(3)] + shared_directions(child_c, parent_c))
-    pts = sw.moving_mesh.vertices if len(sw.moving_mesh.vertices) else sw.points
-    centre = pts.mean(axis=0)
-    foot = origin + axis * ((centre - origin) @ axis)
+    a = _snapped(sw, axis, opt)
     starts = [(origin, "the start, direction snapped")]
-    for who, mesh in (("child", sw.moving_mesh), ("parent", sw.parent_mesh)):
-        o = _normals_meeting_line(sw, mesh, a)
-        if o is not None and np.linalg.norm(np.cross(foot - o, a)) <= opt.search_dist * sw.diag:
-            starts.append((o, f"the line the {who}'s contact normals meet"))
+    starts += [(o, why) for o, _, why in _normals_meeting_lines(sw, origin, axis, opt, a)]
     best = None
     for o, why in starts:
         o2 = _polish_on_rating(sw, jtype, o, a, rlo, rhi, opt)
@@ -613,17 +649,33 @@ def refine_joint(sw: Sweeper, jtype: str, origin, axis, lower: float, upper: flo
             fits.append((LineFit(c, u, lower, upper, notes=[f"{why}, as it is"]), f"{why} (as it is)"))
             if jtype != "prismatic":
                 fits.append((local(sw, c, u, lower, upper, wide), f"{why} (fitted)"))
+        if jtype != "prismatic":
+            # a child turning on a surface of revolution far from the line (a cover on a drum): the
+            # line its contact normals meet, fitted on check's own rating where the whole contact is
+            # kept about it (the local fit's attachment cost looks near the line only)
+            kept = ContactCost(sw, lower, upper, opt)
+            for c, u, why in _normals_meeting_lines(sw, origin, axis, opt):
+                fits.append((LineFit(c, u, lower, upper, notes=[f"{why}, as it is"]), f"{why} (as it is)"))
+                if kept.whole(c, u) <= opt.gap_tol:
+                    o2 = _polish_on_rating(sw, jtype, c, u, rlo, rhi, opt)
+                    fits.append((LineFit(o2, u, lower, upper, notes=[f"{why}, polished on check's rating"]),
+                                 f"{why} (polished on check's rating)"))
     scored = []
     attach = ContactCost(sw, lower, upper, opt) if jtype == "revolute" else None
     for f, why in fits:
         r = rate(sw, jtype, f.origin, f.axis, rlo, rhi, opt)
         # passing check is what counts first; among lines that pass (or fail equally), the
-        # attachment cost (hinges: the same cost for every line) or the rating (slides, caps)
-        tie = attach(f.origin, f.axis) if attach is not None else r.rating
+        # attachment cost (hinges: the same cost for every line; the smaller of the contact's drift
+        # near the line and the whole contact's, so that a child kept on a surface of revolution
+        # about a line far from it counts as attached) or the rating (slides, caps)
+        tie = (min(attach(f.origin, f.axis), attach.whole(f.origin, f.axis)) if attach is not None
+               else r.rating)
         # where check cannot tell lines apart (both pass), a line from the parts' geometry beats
         # the start left as it was (a slide runs along a box axis, a face normal, a symmetry axis)
         scored.append(((max(1.0, round(r.rating, 3)), 0 if f.structural else 1, tie), f, why, r))
     scored.sort(key=lambda x: x[0])
+    for key, _f, why, r in scored:
+        log.debug("candidate %s: rating %.3f, key %s", why, r.rating, key)
     # the guard, at check's own resolution: the best candidate that check does not rate worse
     r0 = rate(sw, jtype, origin, axis, rlo, rhi, opt, n_steps=24)
     chosen = None
@@ -651,7 +703,8 @@ def refine_joint(sw: Sweeper, jtype: str, origin, axis, lower: float, upper: flo
     if r1.rating <= 1.0:
         fit.ambiguous = _ambiguity(sw, jtype, fit, r1.rating, scored, rlo, rhi, opt)
         if fit.ambiguous:
-            fit.notes.insert(1, "ambiguous: " + fit.ambiguous)
+            fit.notes.insert(1, "ambiguous: " + fit.ambiguous + "; look at this joint on `faom animate`'s contact "
+                                "sheet and, if the line is wrong, set it by hand (`faom joint ... --origin --axis`)")
     if (rlo, rhi) != (lower, upper):
         fit.notes.insert(1, f"lines rated over [{rlo:.4g}, {rhi:.4g}], the current line's collision-free range")
     if opt.tighten and jtype in ("revolute", "prismatic"):

@@ -39,7 +39,16 @@ of a PartNet-Mobility model), "diag" is the diagonal of the whole object's box a
   contact's extent along the axis): about a correct hinge the contact on the axis at both ends stays put, about a line
   beside the contact every contact sample turns off it (a hinge off by ``e`` lifts its edge by
   about ``e sin q``; a cap turned about an axis ``e`` off its tube's sinks and lifts by up to
-  ``2e``), and a tilted hinge keeps its contact at one end only.
+  ``2e``), and a tilted hinge keeps its contact at one end only. For a **prismatic** joint a
+  contact sample's drift is its distance from the tangent plane of the parent's surface at its
+  rest contact point, ``|q a . n|`` (``a`` the slide direction, ``n`` the parent's normal there,
+  or the direction from it where the sample does not touch it: beside an edge):
+  a slide keeps its contact on the surface it runs along (a drawer on its rails, a lid's rim in
+  the pot's wall), while a sample that runs off the end of that surface (the lid lifted clear of
+  the wall) is not counted as coming away. The distance itself would be: it grows for every
+  sample once the child is clear, and grows *less* for a lift tilted into the wall (the sample
+  pressed into a thin wall stays close to it), so it rated a tilted lift-off better than the
+  straight one (kitchen_pot_100015: 0.61 % diag at 0 deg, 0.52 % at 8 deg).
 - **collision limit**: the first state, going out from rest, at which the penetration depth
   passes ``pen_tol``; a limit beyond it is reported so it can be tightened.
 """
@@ -253,6 +262,25 @@ class Sweeper:
             m = d0 <= np.partition(d0, min(19, len(d0) - 1))[min(19, len(d0) - 1)]
         return m
 
+    def parent_normals(self, pts: np.ndarray) -> np.ndarray:
+        """Unit normals (unsigned) of the parent's distance field at ``pts``: the direction from the
+        nearest point of the parent's surface (beside an edge or a corner that is not its face's
+        normal), or that face's normal where the point touches it (closer than 1e-4 diag, well
+        above float32 noise)."""
+        import open3d as o3d
+
+        if len(pts) == 0:
+            return np.zeros((0, 3))
+        pts = np.asarray(pts, float)
+        ans = self._parent_scene.compute_closest_points(o3d.core.Tensor(pts.astype(np.float32)))
+        n = ans["primitive_normals"].numpy().astype(float)
+        n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-12)
+        g = pts - ans["points"].numpy().astype(float)
+        d = np.linalg.norm(g, axis=1)
+        apart = d > 1e-4 * self.diag
+        n[apart] = g[apart] / d[apart, None]
+        return n
+
     def ends_mask(self, origin: np.ndarray, axis: np.ndarray, pts: np.ndarray | None = None) -> list[np.ndarray]:
         """The samples of ``pts`` (default: the contact samples) in the first and last 30 % of
         their extent along the axis."""
@@ -281,6 +309,9 @@ class Sweeper:
         contact = self.contact_mask(d0p)
         Pc, d0c = P0[contact], d0p[contact]
         ends = self.ends_mask(origin, axis, Pc) if jtype in ("revolute", "continuous") else []
+        # a slide: how fast each contact sample leaves the tangent plane of the parent's surface at
+        # its rest contact point (|a . n|; the module docstring)
+        off_plane = np.abs(self.parent_normals(Pc) @ axis) if jtype == "prismatic" else None
         occ = self._occupancy() if volume else None
         if occ is not None:
             vox0 = occ["moving"]
@@ -297,8 +328,11 @@ class Sweeper:
                 deeper = self.depth(cur, ds) - dep0
                 depth = max(0.0, float(deeper.max())) if len(deeper) else 0.0
                 n_deeper = int((deeper > 1e-3 * self.diag).sum())
-                dp = ds if self._parent_scene is self._static_scene else self._dist(self._parent_scene, cur)
-                drift = np.maximum(drift, np.abs(dp[contact] - d0c))
+                if off_plane is not None:
+                    drift = np.maximum(drift, abs(q) * off_plane)
+                else:
+                    dp = ds if self._parent_scene is self._static_scene else self._dist(self._parent_scene, cur)
+                    drift = np.maximum(drift, np.abs(dp[contact] - d0c))
                 gap = _kept(drift)
                 ge = [_kept(drift[m]) for m in ends]
                 vol = None

@@ -125,3 +125,32 @@ def test_dishwasher_door_that_opens_cleanly_is_not_deep_inside(real_data):
     row = check_line(sw, "joint_0", "revolute", T[:3, 3], T[:3, :3] @ j.axis, j.lower, j.upper)
     assert row.pen < 0.005 * sw.diag, row.failures
     assert row.ok, row.failures
+
+
+def _pot_and_lid():
+    """A pot of five closed slabs (floor and four 1 cm walls; 0.2 x 0.2 x 0.1) and a lid: a plate
+    on the walls' tops with a 1 cm flange that fits the opening, touching the walls' inner faces."""
+    slabs = [((0.2, 0.2, 0.01), (0, 0, 0.005)),
+             ((0.01, 0.2, 0.09), (0.095, 0, 0.055)), ((0.01, 0.2, 0.09), (-0.095, 0, 0.055)),
+             ((0.18, 0.01, 0.09), (0, 0.095, 0.055)), ((0.18, 0.01, 0.09), (0, -0.095, 0.055))]
+    pot = trimesh.util.concatenate([trimesh.creation.box(s).apply_translation(c) for s, c in slabs])
+    lid = trimesh.util.concatenate([trimesh.creation.box((0.2, 0.2, 0.004)).apply_translation([0, 0, 0.102]),
+                                    trimesh.creation.box((0.18, 0.18, 0.01)).apply_translation([0, 0, 0.095])])
+    return pot, lid
+
+
+def test_a_lid_lifted_off_keeps_its_rim_on_the_wall_and_a_tilted_lift_is_rated_worse():
+    """A lid lifted 3 cm off its pot (prismatic): the flange runs along the walls and then clears
+    them. Along the walls' direction every flange sample stays on the wall's tangent plane (gap 0)
+    and nothing penetrates: check passes. Tilted 5 deg, the flange is pressed into one wall, and
+    check rates it worse. (The distance to the parent grew for every sample once the lid was clear,
+    6 % diag here, and failed the straight lift.)"""
+    pot, lid = _pot_and_lid()
+    sw = _sweeper({"pot": pot, "lid": lid}, "prismatic", [0, 0, 0.1], [0, 0, 1.0], 0.0, 0.03)
+    diag = sw.diag
+    straight = check_line(sw, "j", "prismatic", [0, 0, 0.1], [0, 0, 1.0], 0.0, 0.03)
+    assert straight.ok and straight.gap < 1e-3 * diag and straight.pen < 1e-3 * diag, straight.failures
+    t = np.radians(5.0)
+    tilted = check_line(sw, "j", "prismatic", [0, 0, 0.1], [np.sin(t), 0, np.cos(t)], 0.0, 0.03)
+    assert tilted.pen > 0.1 * 0.005 * diag
+    assert tilted.rating > straight.rating + 0.1, (tilted.rating, straight.rating)

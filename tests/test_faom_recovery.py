@@ -11,10 +11,11 @@ off, refined, compared with the URDF), on a subset that covers each way it faile
   ends (refrigerator_11178 seed 1: 2.9 % diag off before, rated 6.41 by check);
 - joints whose URDF line is not identifiable by check (``NOT_IDENTIFIABLE``: refine must say
   "ambiguous", check must pass both lines and rate refine's no worse than the URDF's): a door
-  that is one quad (door_8877), a rocker switch turning 0.31 rad (switch_100952) and a pot lid
-  lifted off (kitchen_pot_100015, prismatic);
-- a cover turning on a drum about the drum's axis, far from any edge (coffee_machine_102145 seed
-  1): refine kept its guess before (no line of the search rated as well); the rescue brings it in;
+  that is one quad (door_8877) and a rocker switch turning 0.31 rad (switch_100952);
+- a pot lid lifted off (kitchen_pot_100015, prismatic), which check rated best tilted before;
+- a cover turning on a drum about the drum's axis, far from any edge (coffee_machine_102145 seeds
+  0 and 1): refine kept its guess (seed 1) or took a flap's box edge 10 % away that check rated
+  worse than the drum's axis (seed 0); the lines the contact normals meet bring it in;
 - URDF axes the parts cannot turn about (stapler_103299, microwave_7128, oven_7138,
   refrigerator_11846): check on the URDF's own line fails, with the figures of ``EXCUSED``;
 - a real scan's cap turning about its symmetry axis (black_marker, split across its axis):
@@ -92,14 +93,6 @@ NOT_IDENTIFIABLE = {
     # (pen 0.40-0.42 %); the URDF line is on the rocker's mid-plane (0.12 % diag) but 1.4 % diag
     # from its box centre across its 7 % thickness, where nothing in the geometry marks it
     ("switch_100952", "joint_0"): "the rocker's pivot depth is unmarked; check passes a 20 x 5 % patch",
-    # a lid lifted off keeps no contact: check's gap falls as the lift tilts (0.608 % at 0 deg,
-    # 0.577 at 2, 0.546 at 5, 0.52 at 8) while pen rises (0, 0.05, 0.13, 0.24 %), so its rating
-    # (the max) prefers the tilted guess (0.53-0.55) to the URDF lift (0.61) and the guard keeps it
-    ("kitchen_pot_100015", "joint_0"): "check's gap prefers a tilted lift-off to the straight one",
-    # a cover that turns 0.7 rad on a drum, about the drum's axis 8.8 % diag from the cover's
-    # centre: check has two basins, the drum's axis (the URDF line, 0.035; 1 % off it 1.16) and the
-    # flap's box edge 10 % diag away (0.056), both within its resolution of a perfect 0
-    ("coffee_machine_102145", "joint_3"): "the drum's axis and the flap's edge both pass check at ~0",
 }
 
 
@@ -141,12 +134,18 @@ def test_recover_joints(real_data, tmp_path, folder, name, seed):
             dist = 0.0 if r.type == "prismatic" else r.dist
             _judge(name, r.joint, r.type, r.axis_deg, dist, r.truth_failures, r.ambiguous, r.rating_after,
                    r.truth_rating)
+            if not r.ok and (name, r.joint) in NOT_IDENTIFIABLE:
+                # the refusal reaches the annotator: refine's own notes say so and what to do
+                assert "ambiguous: check also passes" in r.notes and "set it by hand" in r.notes, r.notes
 
 
-def test_pot_lid_lift_is_recovered_or_called_ambiguous(real_data):
-    """A lid lifted off its pot (prismatic): it loses its contact along any direction, so check
-    rates the URDF lift 0.61 and a lift 5 deg off it 0.55; refine must not return the tilted one
-    silently. Straight from the URDF (1500 samples: seconds)."""
+def test_pot_lid_lift_is_recovered(real_data):
+    """A lid lifted off its pot (prismatic): its rim runs along the pot's wall, then clears it.
+    When check's slide gap was the change of the distance to the pot, it grew for every sample once
+    the lid was clear and grew less for a lift tilted into the wall (0.61 % diag straight, 0.52 %
+    at 8 deg), so check preferred the tilted guess and refine kept it (5.1-9.7 deg off). With the
+    gap as the drift off the wall's tangent plane the straight lift rates 0.00 (2 deg: 0.11, 8 deg:
+    0.44) and refine must recover it. Straight from the URDF (1500 samples: seconds)."""
     model = ArticulatedModel.from_urdf(real_data / "articulated_dev" / "kitchen_pot_100015" / "mobility.urdf")
     sw = Sweeper(model, "joint_0", n_points=1500)
     j = model.joints["joint_0"]
@@ -159,22 +158,26 @@ def test_pot_lid_lift_is_recovered_or_called_ambiguous(real_data):
     print(f"\naxis {ang:.2f} deg off; check {fit.rating_before:.2f} -> {fit.rating_after:.2f}; URDF line "
           f"{truth.rating:.2f}; {fit.ambiguous or 'not ambiguous'}")
     assert fit.rating_after <= fit.rating_before + 1e-9
-    _judge("kitchen_pot_100015", "joint_0", "prismatic", ang, 0.0, "; ".join(truth.failures), fit.ambiguous,
-           fit.rating_after, truth.rating)
+    assert truth.ok and truth.rating < 0.05, truth.failures
+    assert ang <= MAX_AXIS_DEG, fit.notes
 
 
-def test_cover_on_a_drum_is_rescued_when_the_search_finds_nothing(real_data):
+@pytest.mark.parametrize("seed", [0, 1])
+def test_cover_on_a_drum_turns_about_the_drum(real_data, seed):
     """coffee_machine_102145's cover turns 0.7 rad on a drum, about the drum's axis 8.8 % diag from
     the cover: far from every edge the attachment cost sees. From the protocol's seed-1 guess (9.7
     deg, 3.3 % diag off, rated 0.58) no line of the search was rated as well, and refine kept the
-    guess; the rescue (the line the contact normals meet, polished on check's rating) must bring it
-    within this file's criteria. Straight from the URDF, 1500 samples."""
+    guess (until the rescue); from its seed-0 guess the flap's box edge 10 % diag away passed check
+    (0.056) and won on the attachment cost, though check rates the drum's axis better (0.035).
+    The line the contact normals meet is now a candidate, polished on check's rating, and the
+    whole contact's drift counts as attachment: refine must land on the drum's axis. Straight from
+    the URDF (joint_3 is its only movable joint: the protocol's draw), 1500 samples."""
     model = ArticulatedModel.from_urdf(real_data / "articulated_dev" / "coffee_machine_102145" / "mobility.urdf")
     sw = Sweeper(model, "joint_3", n_points=1500)
     j = model.joints["joint_3"]
     T = model.link_poses({n: 0.0 for n in model.movable_joints})[j.parent] @ j.T_parent_joint
     o, a = T[:3, 3], T[:3, :3] @ j.axis
-    og, ag = perturb(o, a, sw.diag, np.random.default_rng(1))
+    og, ag = perturb(o, a, sw.diag, np.random.default_rng(seed))
     fit = refine_joint(sw, "revolute", og, ag, j.lower, j.upper, RefineOptions(tighten=False))
     ang, d = line_errors(o, a, fit.origin, fit.axis, sw.moving_mesh.vertices)
     print(f"\n{ang:.2f} deg, {d / sw.diag * 100:.2f}% diag; check {fit.rating_before:.2f} -> {fit.rating_after:.2f}; "
