@@ -3,16 +3,23 @@
 The model is bench/faom.py's: the real stapler_1 scan subdivided to 100 000 faces, its top
 segmented by the README's polygon, the stapler's hinge. The page (faom.ui.App) is served
 in this process and opened in headless chromium (playwright, Debian's /usr/bin/chromium). A
-slider move is timed two ways, over N moves between the limits:
+slider move sends only the moving parts' transforms (no geometry). It is timed three ways, over N
+moves between the limits:
 
 - *server*: the slider's callback (the joint states -> every part's transform -> the messages
   to the page); what a move costs the Python side, whatever the browser;
-- *page*: from the slider move to a frame rendered by the browser at the new pose and received
-  back (viser's ``get_render``, 640x360 JPEG), minus nothing: an upper bound of what the
-  annotator waits; a baseline ``get_render`` with no move, in the same session, gives the
-  render + transfer part alone.
+- *frame*: from the move (Python's wall clock) to the second animation frame the page begins after
+  it (the page's requestAnimationFrame times on the same wall clock): by then the frame that applied
+  the new pose has been drawn; what the annotator waits for the picture to follow (an upper bound);
+- *frame interval*: the median time between frames while idle (the renderer's cost alone);
+- *round trip* (``--round-trip``): move -> a frame rendered at the new pose and received back
+  (viser's ``get_render``, 640x360 JPEG, an extra offscreen render), the figure of earlier stops.
 
-    REART_REAL_DATA=../shared/real .venv/bin/python bench/faom_ui.py [--moves 30] [--chromium PATH]
+Chromium renders with SwiftShader (software WebGL) unless ``--gl`` says otherwise: ``--gl egl``
+tries Mesa's llvmpipe through ANGLE's GL-EGL back end, ``--gl gpu`` leaves chromium its defaults.
+
+    REART_REAL_DATA=../shared/real .venv/bin/python bench/faom_ui.py [--moves 30] [--viewport 1280x720]
+        [--gl swiftshader|egl|gpu] [--round-trip] [--chromium PATH]
 """
 
 from __future__ import annotations
@@ -39,6 +46,16 @@ def _bench_faom():
     return mod
 
 
+GL_ARGS = {"swiftshader": ["--use-angle=swiftshader", "--enable-unsafe-swiftshader"],
+           "egl": ["--use-angle=gl-egl", "--ozone-platform=headless", "--ignore-gpu-blocklist"],
+           "gpu": ["--ignore-gpu-blocklist"]}
+#: In the page: the wall-clock time (ms, the same clock as Python's time.time) of every animation frame.
+PAGE_CLOCK = """
+window.__frames = [];
+(function loop() { window.__frames.push(performance.timeOrigin + performance.now()); requestAnimationFrame(loop); })();
+"""
+
+
 def free_port() -> int:
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
@@ -48,6 +65,9 @@ def free_port() -> int:
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--moves", type=int, default=30)
+    ap.add_argument("--viewport", default="1280x720", help="browser window WxH (default 1280x720)")
+    ap.add_argument("--gl", choices=sorted(GL_ARGS), default="swiftshader", help="chromium's WebGL back end")
+    ap.add_argument("--round-trip", action="store_true", help="also time viser's get_render after each move")
     ap.add_argument("--chromium", default="/usr/bin/chromium")
     ap.add_argument("--out", help="work folder (default: a temporary one)")
     args = ap.parse_args()
@@ -80,39 +100,53 @@ def main() -> int:
             print(f"model: {faces} faces in {len(session.part_meshes())} parts; page built in "
                   f"{time.perf_counter() - t0:.2f} s")
             slider = app._sliders["hinge"]
+            W, H = (int(x) for x in args.viewport.split("x"))
             with sync_playwright() as pw:
-                br = pw.chromium.launch(executable_path=args.chromium, headless=True,
-                                        args=["--use-angle=swiftshader", "--enable-unsafe-swiftshader"])
-                page = br.new_page(viewport={"width": 1280, "height": 720})
+                br = pw.chromium.launch(executable_path=args.chromium, headless=True, args=GL_ARGS[args.gl])
+                page = br.new_page(viewport={"width": W, "height": H})
+                page.add_init_script(PAGE_CLOCK)
                 page.goto(f"http://127.0.0.1:{port}/")
                 page.get_by_role("button", name="Check", exact=True).wait_for(timeout=120_000)
                 while not app.server.get_clients():
                     time.sleep(0.1)
                 client = next(iter(app.server.get_clients().values()))
                 client.get_render(360, 640, timeout=120)  # the meshes are in the page
+                renderer = page.evaluate("""() => { const c = document.createElement('canvas');
+                    const g = c.getContext('webgl2'); const e = g && g.getExtension('WEBGL_debug_renderer_info');
+                    return e ? g.getParameter(e.UNMASKED_RENDERER_WEBGL) : 'unknown'; }""")
+                time.sleep(2.0)
+                idle = np.diff(page.evaluate("window.__frames.slice(-40)"))
                 states = np.linspace(0.0, 0.6, args.moves)
-                server, page_ms, base_ms = [], [], []
+                server, frame_ms, trip_ms = [], [], []
                 rest = client.get_render(360, 640, timeout=60).astype(float)
+                img = rest
                 for q in states:
+                    wall = time.time() * 1000
                     t = time.perf_counter()
                     slider.value = float(q)
                     server.append(time.perf_counter() - t)
+                    # the second frame begun after the move: the frame that applied the pose has been drawn
+                    after = f"window.__frames.filter(f => f > {wall})"
+                    page.wait_for_function(f"{after}.length >= 2", timeout=120_000)
+                    frame_ms.append(page.evaluate(f"{after}[1] - {wall}"))
+                    if args.round_trip:
+                        img = client.get_render(360, 640, timeout=60)
+                        trip_ms.append((time.perf_counter() - t) * 1000)
+                if not args.round_trip:
                     img = client.get_render(360, 640, timeout=60)
-                    page_ms.append(time.perf_counter() - t)
-                    t = time.perf_counter()
-                    client.get_render(360, 640, timeout=60)
-                    base_ms.append(time.perf_counter() - t)
                 moved = float(np.abs(img.astype(float) - rest).mean())
                 br.close()
         finally:
             session.close()
-    s, p, b = (np.array(x) * 1000 for x in (server, page_ms, base_ms))
-    print(f"slider redraw, {args.moves} moves over [0, 0.6] rad on {faces} faces:")
+    s, f = np.array(server) * 1000, np.array(frame_ms)
+    print(f"slider redraw, {args.moves} moves over [0, 0.6] rad on {faces} faces, chromium {W}x{H}, "
+          f"--gl {args.gl} ({renderer}):")
     print(f"  server (callback -> part transforms sent): median {np.median(s):.2f} ms, max {s.max():.2f} ms")
-    print(f"  page (move -> browser frame at the new pose received): median {np.median(p):.1f} ms, "
-          f"p90 {np.percentile(p, 90):.1f} ms (target < 100 ms)")
-    print(f"  baseline render + transfer, no move: median {np.median(b):.1f} ms; ratio page / baseline "
-          f"{np.median(p) / np.median(b):.2f}")
+    print(f"  frame (move -> the second frame begun after it): median {np.median(f):.1f} ms, "
+          f"p90 {np.percentile(f, 90):.1f} ms (target < 100 ms)")
+    print(f"  frame interval while idle: median {np.median(idle):.1f} ms ({1000 / np.median(idle):.1f} fps)")
+    if trip_ms:
+        print(f"  round trip (move -> get_render frame received): median {np.median(trip_ms):.0f} ms")
     print(f"  the last frame differs from the rest frame by {moved:.1f} grey levels on average (the arm moved)")
     return 0
 

@@ -277,6 +277,11 @@ def apply_step(cm: CutMesh, step: dict, part_index: dict[str, int], project_dir:
     if op == "polygon":
         cam = step["_camera"]
         poly = np.asarray(step["points"], dtype=float)
+        # the same polygon cuts the same faces wherever it starts and whichever way it runs: its edges
+        # are cut in one order (from the lowest (u, v) corner, positive shoelace area)
+        if np.sum(poly[:, 0] * np.roll(poly[:, 1], -1) - np.roll(poly[:, 0], -1) * poly[:, 1]) < 0:
+            poly = poly[::-1]
+        poly = np.roll(poly, -int(np.lexsort((poly[:, 1], poly[:, 0]))[0]), axis=0)
         T_canon_cam = invert(cam.T_cam_canon)
         C = T_canon_cam[:3, 3]
         k = cam.intrinsics
@@ -287,10 +292,12 @@ def apply_step(cm: CutMesh, step: dict, part_index: dict[str, int], project_dir:
             n = np.cross(r1, r2)
             if np.linalg.norm(n) < 1e-15:
                 continue
-            # only faces whose projection's box overlaps this edge's box need the cut
+            # only faces whose projection's box meets this edge's box need the cut; the slack is an
+            # angle (1e-6 rad), not pixels, so the same polygon cuts the same faces at any view size
             uv, front = _project(cm, cam)
-            lo = np.minimum(poly[i], poly[(i + 1) % len(poly)]) - 1.0
-            hi = np.maximum(poly[i], poly[(i + 1) % len(poly)]) + 1.0
+            slack = 1e-6 * k.fx
+            lo = np.minimum(poly[i], poly[(i + 1) % len(poly)]) - slack
+            hi = np.maximum(poly[i], poly[(i + 1) % len(poly)]) + slack
             tri = uv[cm.faces]
             near = (tri.max(axis=1) >= lo).all(axis=1) & (tri.min(axis=1) <= hi).all(axis=1)
             near &= front[cm.faces].all(axis=1)

@@ -116,6 +116,7 @@ class App:
         self._sliders: dict = {}
         self._n_actions = 0
         self._said = 0
+        self._new_joint = False   # keep the joint form on "(new joint)" (set by Add part, until a joint is saved)
         self._build_gui()
         self._refresh()
         self.server.scene.on_click()(self._on_scene_click)
@@ -155,8 +156,7 @@ class App:
             self.new_part = gui.add_text("New part", "")
             sems = tuple(sl.semantic for sl in p.template.slots) or ("part",)
             self.new_sem = gui.add_dropdown("Semantic", sems, initial_value=sems[-1])
-            gui.add_button("Add part").on_click(self._act("add part", lambda e: self.s.add_part(
-                self.new_part.value.strip(), self.new_sem.value)))
+            gui.add_button("Add part").on_click(self._act("add part", self._add_part))
             self.parts_md = gui.add_markdown("")
         with gui.add_folder("Joints"):
             self.joint_sel = gui.add_dropdown("Joint", (NEW_JOINT,), initial_value=NEW_JOINT)
@@ -219,7 +219,7 @@ class App:
     def _refresh(self) -> None:
         """Redraw after an edit: parts, part table, joints, sliders, tools."""
         s = self.s
-        names = s.project.part_names
+        names = s.part_choices()
         for dd in (self.part, self.j_parent, self.j_child):
             keep = dd.value
             dd.options = tuple(names)
@@ -241,7 +241,8 @@ class App:
         joints = [j["name"] for j in s.data["joints"]]
         keep = self.joint_sel.value
         self.joint_sel.options = (*joints, NEW_JOINT)
-        self.joint_sel.value = keep if keep in joints else (joints[-1] if joints else NEW_JOINT)
+        new_form = keep == NEW_JOINT and self._new_joint   # a part was just added: its joint is next
+        self.joint_sel.value = keep if keep in joints or new_form else (joints[-1] if joints else NEW_JOINT)
         self._joint_form()
         self._draw_parts()
         self._build_sliders()
@@ -407,8 +408,12 @@ class App:
         st = self._drag.setdefault("stroke", {})
         if event.phase == "start":
             st.clear()
-            st.update(W=cam.image_width, H=cam.image_height, fov=cam.fov, T=self._T_canon_cam(cam),
-                      screen=[event.start_screen_pos, event.end_screen_pos])
+            W, H = cam.image_width, cam.image_height
+            # viser's end_screen_pos is (pointer + 0.5) / size, but start_screen_pos is the grab point
+            # projected by the browser's ray (pointer / size): put both in the pointer's convention,
+            # so the lasso's first corner is where the others would be (half a pixel off otherwise)
+            start = np.asarray(event.start_screen_pos, float) + 0.5 / np.array([W, H])
+            st.update(W=W, H=H, fov=cam.fov, T=self._T_canon_cam(cam), screen=[start, event.end_screen_pos])
         elif st:
             st["screen"].append(event.end_screen_pos)
         if event.phase != "end" or not st:
@@ -437,6 +442,17 @@ class App:
             raise InputError("the brush stroke touched no part of the model")
         faces = self.s.faces_near(pts, self.brush_radius.value / 100 * self._diag())
         return self.s.brush_step(self.part.value, faces)
+
+    def _add_part(self, _event) -> str:
+        """A new part, chosen at once as the part to segment and as the child of a new joint."""
+        name = self.new_part.value.strip()
+        msg = self.s.add_part(name, self.new_sem.value)
+        for dd in (self.part, self.j_child):
+            dd.options = tuple(self.s.part_choices())
+            dd.value = name
+        self.joint_sel.value = NEW_JOINT
+        self._new_joint = True
+        return msg
 
     def _apply_tool(self, _event) -> str:
         tool = self._tool
@@ -472,6 +488,7 @@ class App:
 
     def _joint_action(self, event) -> str:
         what = event.target.value
+        self._new_joint = False
         name = self.j_name.value.strip() or f"joint_{self.j_child.value}"
         if what == "Propose":
             msg, notes = self.s.propose_joint(name, self.j_type.value, self.j_parent.value, self.j_child.value,
@@ -556,14 +573,14 @@ class App:
         what = event.target.value
         if what == "Check":
             rep = self.s.check()
-            rows = ["| joint | range | pen % diag | gap % diag | collides at | result |",
-                    "|---|---|---:|---:|---|---|"]
+            rows = []   # one two-column table per joint: it fits the panel's width
             for j in rep.joints:
                 rng = "-" if j.lower is None else f"[{j.lower:.3g}, {j.upper:.3g}]"
                 col = ", ".join(f"{v:.3g}" for v in (j.collide_lower, j.collide_upper) if v is not None) or "-"
                 res = "ok" if j.ok else "FAIL: " + "; ".join(j.failures)
-                rows.append(f"| {j.joint} | {rng} | {j.pen / rep.diag * 100:.2f} | {j.gap / rep.diag * 100:.2f} | "
-                            f"{col} | {res} |")
+                rows += [f"| joint | {j.joint} |", "|---|---|", f"| range | {rng} |",
+                         f"| pen / gap (% diag) | {j.pen / rep.diag * 100:.2f} / {j.gap / rep.diag * 100:.2f} |",
+                         f"| collides at | {col} |", f"| result | {res} |", ""]
             rows += [f"model: FAIL: {f}" for f in rep.model_failures]
             self.report.content = "**check**\n\n" + "\n".join(rows)
             self._draw_findings(rep)
@@ -571,13 +588,14 @@ class App:
         if what == "Refine":
             res = self.s.refine()
             u = "m" if self.s.project.units == "m" else "u"
-            rows = ["| joint | pen before → after | gap before → after | moved | turned | limits |",
-                    "|---|---|---|---:|---:|---|"]
+            rows = []
             for r in res:
-                rows.append(f"| {r.joint} | {r.pen_before:.3g} → {r.pen_after:.3g} {u} | {r.gap_before:.3g} → "
-                            f"{r.gap_after:.3g} {u} | {r.moved:.3g} {u} | {r.turned_deg:.2f}° | "
-                            f"[{r.before.lower:.3g}, {r.before.upper:.3g}] → [{r.after.lower:.3g}, "
-                            f"{r.after.upper:.3g}] |")
+                rows += [f"| joint | {r.joint} |", "|---|---|",
+                         f"| pen before → after | {r.pen_before:.3g} → {r.pen_after:.3g} {u} |",
+                         f"| gap before → after | {r.gap_before:.3g} → {r.gap_after:.3g} {u} |",
+                         f"| line moved / turned | {r.moved:.3g} {u} / {r.turned_deg:.2f}° |",
+                         f"| limits | [{r.before.lower:.3g}, {r.before.upper:.3g}] → [{r.after.lower:.3g}, "
+                         f"{r.after.upper:.3g}] |", ""]
             self.report.content = "**refine** (written to faom.yaml)\n\n" + "\n".join(rows)
             self._draw_findings(None)
             return "refine: " + ", ".join(f"{r.joint} limits [{r.after.lower:.3g}, {r.after.upper:.3g}]" for r in res)

@@ -184,6 +184,9 @@ class Session:
         self._seg = None
         self.last_check = None
         self.last_refine = None
+        #: parts added on the page after segmentation began, not yet written: a part must have faces,
+        #: so (like ``faom segment --part P --semantic S``) its first step writes it (name -> semantic)
+        self.pending_parts: dict[str, str] = {}
 
     def close(self) -> None:
         if self.lock is not None:
@@ -220,6 +223,11 @@ class Session:
                         float(meshes[n].area) if n in meshes else 0.0,
                         tuple(int(c) for c in PART_COLOURS[i % len(PART_COLOURS)]))
                 for i, n in enumerate(self.project.part_names)]
+
+    def part_choices(self) -> list[str]:
+        """The parts a tool can give faces to: the project's, then those added on the page and not yet
+        written (see ``pending_parts``)."""
+        return [*self.project.part_names, *(n for n in self.pending_parts if n not in self.project.part_names)]
 
     def steps(self) -> list[str]:
         return [describe_step(s) for s in self.data.get("segmentation", {}).get("steps", [])]
@@ -321,25 +329,43 @@ class Session:
 
     # ------------------------------------------------------------------------ segmentation
     def _need_part(self, part: str) -> None:
-        if part not in self.project.part_names:
-            raise InputError(f"unknown part {part!r} (parts: {', '.join(self.project.part_names)})", self.project.path)
+        if part not in self.part_choices():
+            raise InputError(f"unknown part {part!r} (parts: {', '.join(self.part_choices())})", self.project.path)
         if not self.project.is_scan:
             raise InputError("this project has part meshes (imported); there is nothing to segment", self.project.path)
+
+    def _step_edit(self, label: str, part: str | None, step: dict) -> str:
+        """Write one step (and its part, when the part is still pending) in one edit."""
+        def change(d: dict) -> None:
+            if part in self.pending_parts and part not in [p["name"] for p in d["parts"]]:
+                d["parts"].append({"name": part, "semantic": self.pending_parts[part]})
+            d["segmentation"]["steps"].append(copy.deepcopy(step))
+
+        msg = self.edit(label, change)
+        self.pending_parts.pop(part, None)
+        return msg
 
     def add_step(self, step: dict) -> str:
         """Append one segmentation step (the schema of :mod:`faom.project`) and run the segmentation."""
         if "part" in step:
             self._need_part(step["part"])
-        return self.edit(f"segment: {describe_step(step)}",
-                         lambda d: d["segmentation"]["steps"].append(copy.deepcopy(step)))
+        return self._step_edit(f"segment: {describe_step(step)}", step.get("part"), step)
 
     def add_part(self, name: str, semantic: str) -> str:
-        """``faom segment --part NAME --semantic S`` without a step: a new, still empty, part."""
-        if name in self.project.part_names:
+        """``faom segment --part NAME --semantic S``: a new part. Before the first segmentation step it is
+        written at once (empty); after, a part without faces is refused, so it waits on the page for
+        its first step (``pending_parts``), which writes both, as the CLI does."""
+        if name in self.part_choices():
             raise InputError(f"part {name!r} exists already")
         self.project.template.slot(semantic)
-        return self.edit(f"new part {name} ({semantic})",
-                         lambda d: d["parts"].append({"name": name, "semantic": semantic}))
+        if not (self.project.is_scan and self.data["segmentation"]["steps"]):
+            return self.edit(f"new part {name} ({semantic})",
+                             lambda d: d["parts"].append({"name": name, "semantic": semantic}))
+        trial = copy.deepcopy(self.data)
+        trial["parts"].append({"name": name, "semantic": semantic})
+        validate(trial, self.project.path, self.dir)   # the name and semantic, as the edit would check them
+        self.pending_parts[name] = semantic
+        return f"new part {name} ({semantic}): its first segmentation step writes it"
 
     def plane_step(self, part: str, origin, normal) -> str:
         n = np.asarray(normal, float)
@@ -385,8 +411,7 @@ class Session:
         existed = path.exists()
         atomic_write_text(path, "\n".join(lines) + "\n")
         try:
-            return self.edit(f"brush: {len(faces)} scan faces -> {part}",
-                             lambda d: d["segmentation"]["steps"].append({"op": "labels", "file": name}))
+            return self._step_edit(f"brush: {len(faces)} scan faces -> {part}", part, {"op": "labels", "file": name})
         except BaseException:
             if not existed:
                 path.unlink(missing_ok=True)

@@ -113,11 +113,14 @@ def test_stapler_through_the_cli(stapler_walkthrough):
     row = json.loads((tmp / "check_06.json").read_text())["joints"][0]
     assert row["collide_upper"] is not None and row["collide_upper"] < 1.2
     assert row["collide_upper"] == pytest.approx(claimed(comment, r"at ([0-9.]+) rad"), abs=0.05)
-    # refine: the line moves little, the upper limit comes back before the collision; check passes
+    # refine: the line moves little (under 3 deg and 5 mm), and the upper limit comes back from the
+    # annotator's 1.2 rad to where the refined line's parts meet (the collision check found on the
+    # proposed line moves with the line); the check after it passes
     rc, comment = step()
     assert rc == 0
     h2 = Project.load(m).joint("hinge")
-    assert h2.upper <= row["collide_upper"] + 1e-9 and h2.upper > 0.3
+    assert 0.3 < h2.upper < 1.2
+    assert np.degrees(np.arccos(min(1.0, abs(float(np.dot(h2.axis, h.axis)))))) < 3.0
     assert h2.upper == pytest.approx(claimed(comment, r"pulled back to ([0-9.]+)"), abs=0.05)
     assert np.linalg.norm(np.cross(h2.origin - h.origin, h.axis)) < 0.005
     assert step()[0] == 0   # check
