@@ -196,7 +196,15 @@ def _circle3(p: np.ndarray):
 
 
 def dominant_normals(mesh: trimesh.Trimesh, n: int = 6, min_share: float = 0.03) -> list[tuple[np.ndarray, float]]:
-    """Face-normal directions (up to sign) carrying the most area: [(unit normal, area share)]."""
+    """Face-normal directions (up to sign) carrying the most area: [(unit normal, area share)];
+    kept in the mesh's cache (cleared by trimesh when the mesh changes): refine asks many times."""
+    key = f"faom_dominant_normals_{n}_{min_share!r}"
+    if key not in mesh._cache:
+        mesh._cache[key] = _dominant_normals(mesh, n, min_share)
+    return [(nrm.copy(), share) for nrm, share in mesh._cache[key]]
+
+
+def _dominant_normals(mesh: trimesh.Trimesh, n: int, min_share: float) -> list[tuple[np.ndarray, float]]:
     normals = mesh.face_normals
     areas = mesh.area_faces
     ok = np.isfinite(normals).all(axis=1) & (areas > 0)

@@ -79,6 +79,10 @@ from .sweep import GAP_TOL, PEN_TOL, Sweeper, motion
 
 log = logging.getLogger(__name__)
 
+#: The first step of :func:`_polish_on_rating` (fraction of the diagonal): two starts along one
+#: direction closer than this fall in the same valley of check's rating, so they are one start.
+POLISH_STEP = 0.005
+
 
 @dataclass
 class RefineOptions:
@@ -546,7 +550,7 @@ def _polish_on_rating(sw: Sweeper, jtype: str, origin, axis, lower: float, upper
 
     res = minimize(f, np.zeros(2), method="Nelder-Mead",
                    options={"xatol": 5e-4, "fatol": 1e-3, "maxfev": max_evals,
-                            "initial_simplex": np.array([[0.0, 0.0], [0.005, 0.0], [0.0, 0.005]])})
+                            "initial_simplex": np.array([[0.0, 0.0], [POLISH_STEP, 0.0], [0.0, POLISH_STEP]])})
     return origin + (e1 * res.x[0] + e2 * res.x[1]) * diag
 
 
@@ -569,8 +573,13 @@ def _normals_meeting_lines(sw: Sweeper, origin, axis, opt: RefineOptions,
     out = []
     for who, mesh in (("child", sw.moving_mesh), ("parent", sw.parent_mesh)):
         o = _normals_meeting_line(sw, mesh, a)
-        if o is not None and np.linalg.norm(np.cross(foot - o, a)) <= opt.search_dist * sw.diag:
-            out.append((o, a, f"the line the {who}'s contact normals meet"))
+        if o is None or np.linalg.norm(np.cross(foot - o, a)) > opt.search_dist * sw.diag:
+            continue
+        # both parts' normals meeting on nearly one line (a hinge's knuckle, a cover on its drum)
+        # give one start: the polish from either ends in the same valley
+        if any(np.linalg.norm(np.cross(o - o1, a)) < POLISH_STEP * sw.diag for o1, _, _ in out):
+            continue
+        out.append((o, a, f"the line the {who}'s contact normals meet"))
     return out
 
 
