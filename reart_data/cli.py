@@ -231,12 +231,22 @@ def cmd_eval(args: argparse.Namespace) -> int:
     return 0
 
 
+def _add_sequence_args(p: argparse.ArgumentParser) -> None:
+    """The options that say which frames of a sequence and how the model is sized: shared by
+    label-sequence and click-pairs, so that a click file's frame K is label-sequence's frame K."""
+    p.add_argument("sequence", type=Path, help="folder of RGB-D frames in a known layout")
+    p.add_argument("--layout", required=True, help="frame layout (reart, 7scenes, ucn, tum, bop, generic, ...)")
+    p.add_argument("--frames", help="START:STOP:STEP of the sequence's frames (default all)")
+    p.add_argument("--pattern", help="only frame files matching this glob")
+    p.add_argument("--intrinsics", help="intrinsics file for a layout without them")
+    p.add_argument("--scale", type=float, default=1.0, help="metres per model unit (default 1)")
+
+
 def _add_label_sequence(sub: argparse._SubParsersAction) -> None:
     text = ("label a real RGB-D video of an articulated object (clicks + ICP on the first frame, "
             "propagation, touch-ups) into shards (docs/track.md)")
     p = sub.add_parser("label-sequence", help=text, description=text)
-    p.add_argument("sequence", type=Path, help="folder of RGB-D frames in a known layout")
-    p.add_argument("--layout", required=True, help="frame layout (reart, 7scenes, ucn, tum, bop, generic, ...)")
+    _add_sequence_args(p)
     p.add_argument("--model", type=Path, required=True, action="append",
                    help="exported model package (its folder or URDF); repeat for several objects, each "
                         "followed by its --clicks (instance ids 1, 2, ... in this order)")
@@ -249,10 +259,6 @@ def _add_label_sequence(sub: argparse._SubParsersAction) -> None:
                    help="fix frame K and re-propagate from it: K:U,V:X,Y,Z;U,V:X,Y,Z;..., K:@FILE or K:NAME=VALUE; "
                         "M# names the model (1-based; default 1)")
     p.add_argument("--out", type=Path, required=True, help="dataset folder to write (shards + manifest.json)")
-    p.add_argument("--frames", help="START:STOP:STEP of the sequence's frames (default all)")
-    p.add_argument("--pattern", help="only frame files matching this glob")
-    p.add_argument("--intrinsics", help="intrinsics file for a layout without them")
-    p.add_argument("--scale", type=float, default=1.0, help="metres per model unit (default 1)")
     p.add_argument("--reanchor-every", type=int, default=5, help="frames between registrations to the anchor")
     p.add_argument("--min-inlier-share", type=float, default=0.97, help="a fit below this share is poor")
     p.add_argument("--max-residual-mm", type=float, default=6.0, help="a fit above this residual is poor")
@@ -274,16 +280,11 @@ def _add_click_pairs(sub: argparse._SubParsersAction) -> None:
     text = ("click the pairs of label-sequence's --clicks in the browser (a model point and its pixel), see the "
             "fit, save them as a click file (docs/track.md)")
     p = sub.add_parser("click-pairs", help=text, description=text)
-    p.add_argument("sequence", type=Path, help="folder of RGB-D frames in a known layout")
-    p.add_argument("--layout", required=True, help="frame layout (reart, 7scenes, ucn, tum, bop, generic, ...)")
+    _add_sequence_args(p)
     p.add_argument("--model", type=Path, required=True, help="exported model package (its folder or URDF)")
     p.add_argument("--out", type=Path, required=True, help="click file that Save writes (for --clicks @FILE)")
     p.add_argument("--frame", type=int, default=0, help="which labelled frame (0: the first; K for --correct K:@FILE)")
-    p.add_argument("--frames", help="START:STOP:STEP of the sequence's frames, as label-sequence takes it")
-    p.add_argument("--pattern", help="only frame files matching this glob")
-    p.add_argument("--intrinsics", help="intrinsics file for a layout without them")
     p.add_argument("--joint", nargs="*", metavar="NAME=VALUE", help="joint states the model is shown at")
-    p.add_argument("--scale", type=float, default=1.0, help="metres per model unit (default 1)")
     p.add_argument("--host", default="127.0.0.1", help="address to listen on (default 127.0.0.1: this machine only)")
     p.add_argument("--port", type=int, default=8080, help="port (default 8080)")
     p.set_defaults(func=cmd_click_pairs)

@@ -76,6 +76,20 @@ def real_data() -> Path:
 
 
 @pytest.fixture(scope="session")
+def chromium():
+    """One headless chromium (the system's, tests/browser.py) for every page test of the session."""
+    from browser import CHROMIUM, CHROMIUM_ARGS, need_browser
+
+    need_browser()
+    from playwright.sync_api import sync_playwright
+
+    with sync_playwright() as pw:
+        br = pw.chromium.launch(executable_path=CHROMIUM, headless=True, args=CHROMIUM_ARGS)
+        yield br
+        br.close()
+
+
+@pytest.fixture(scope="session")
 def small_job(real_data, tmp_path_factory):
     """``tests/small_job.py``'s job made once for the session with one worker, in the session's
     cache: (config, output folder, summary). Read it, never write into it (copy it first)."""

@@ -14,7 +14,6 @@ One chromium serves both page tests. Screenshots of every step go to ``tmp/shots
 
 from __future__ import annotations
 
-import http.client
 import json
 import os
 import re
@@ -27,12 +26,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from browser import free_port, need_browser, raw_get
 
 from faom.cli import main
 from faom.project import Project
 
 ROOT = Path(__file__).resolve().parents[1]
-CHROMIUM = shutil.which("chromium") or "/usr/bin/chromium"
 #: The README's polygon (right view, 320 px), started on the model at its 7th corner.
 POLYGON = [(30, 120), (260, 70), (290, 135), (262, 142), (262, 194), (160, 194), (148, 168), (132, 153), (42, 170),
            (30, 170)]
@@ -41,18 +40,6 @@ POLYGON = [(30, 120), (260, 70), (290, 135), (262, 142), (262, 194), (160, 194),
 VIEWPORT = {"width": 1401, "height": 640}
 
 pytestmark = pytest.mark.real
-
-
-def _need_browser():
-    pytest.importorskip("playwright.sync_api", reason="playwright (the dev extra) is not installed")
-    if not Path(CHROMIUM).is_file():
-        pytest.skip("no chromium (scripts/install-system-deps.sh installs it)")
-
-
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 @pytest.fixture(scope="module")
@@ -79,7 +66,7 @@ def work(stapler_walkthrough, real_data, tmp_path_factory):
 def _serve(model: Path, export: Path, log_path: Path):
     """`faom ui MODEL` in its own process, as an annotator starts it: (process, port)."""
     log = open(log_path, "w")
-    proc = subprocess.Popen([sys.executable, "-m", "faom.cli", "ui", str(model), "--port", str(_free_port()),
+    proc = subprocess.Popen([sys.executable, "-m", "faom.cli", "ui", str(model), "--port", str(free_port()),
                              "--export", str(export)], stdout=log, stderr=subprocess.STDOUT, cwd=ROOT)
     proc.log = log
     for _ in range(600):
@@ -105,46 +92,22 @@ def _stop(proc, model: Path) -> None:
 @pytest.fixture(scope="module")
 def server(work):
     """`faom ui st1` in its own process; yields its port."""
-    _need_browser()
+    need_browser()
     proc, port = _serve(work / "st1", work / "st1_pkg", work / "ui.log")
     yield port
     _stop(proc, work / "st1")
 
 
-@pytest.fixture(scope="module")
-def browser():
-    """One headless chromium (the system's) for the module's page tests. WebGL through Mesa's llvmpipe
-    (ANGLE's GL-EGL back end): 60 frames/s idle and 0.5 s a 100k-face frame here, against 3.5 frames/s
-    and 0.7 s with SwiftShader (bench/faom_ui.py --gl)."""
-    _need_browser()
-    from playwright.sync_api import sync_playwright
-
-    with sync_playwright() as pw:
-        br = pw.chromium.launch(executable_path=CHROMIUM, headless=True,
-                                args=["--use-angle=gl-egl", "--ozone-platform=headless", "--ignore-gpu-blocklist",
-                                      "--no-sandbox"])
-        yield br
-        br.close()
-
-
-def _get(port: int, raw_path: str) -> tuple[int, bytes]:
-    c = http.client.HTTPConnection("127.0.0.1", port, timeout=10)
-    c.putrequest("GET", raw_path, skip_accept_encoding=True)
-    c.endheaders()
-    r = c.getresponse()
-    return r.status, r.read()
-
-
 def test_serves_only_the_client_files(server, work):
     """No path from the page reaches the file system: traversal (plain, percent-encoded, backslashed)
     and the project's own files are 404; the page itself is served."""
-    status, body = _get(server, "/")
+    status, body = raw_get(server, "/")
     assert status == 200 and b"<html" in body.lower()
     secret = (work / "st1" / "faom.yaml").read_bytes()
     for path in ("/../faom.yaml", "/%2e%2e/%2e%2e/%2e%2e/etc/passwd", "/..%2f..%2f..%2fetc%2fpasswd",
                  "/..\\..\\etc\\passwd", "/faom.yaml", "/scan/scan.obj", "//etc/passwd", "/" + str(work / "st1")
                  + "/faom.yaml", "/assets/../../../../pyproject.toml"):
-        status, body = _get(server, path)
+        status, body = raw_get(server, path)
         assert status == 404, (path, status)
         assert b"root:" not in body and secret not in body
 
@@ -152,7 +115,7 @@ def test_serves_only_the_client_files(server, work):
 def test_second_writer_is_refused(server, work):
     """A second `faom ui` on the same project stops with one line naming the first; nothing written."""
     before = (work / "st1" / "faom.yaml").read_bytes()
-    r = subprocess.run([sys.executable, "-m", "faom.cli", "ui", str(work / "st1"), "--port", str(_free_port())],
+    r = subprocess.run([sys.executable, "-m", "faom.cli", "ui", str(work / "st1"), "--port", str(free_port())],
                        capture_output=True, text=True, timeout=120, cwd=ROOT)
     assert r.returncode == 2, r.stdout + r.stderr
     assert "already open in `faom ui`" in r.stderr and "process" in r.stderr, r.stderr
@@ -273,11 +236,11 @@ def _angle(a, b) -> float:
     return float(np.degrees(np.arccos(min(1.0, abs(a @ b) / np.linalg.norm(a) / np.linalg.norm(b)))))
 
 
-def test_stapler_through_the_page(server, work, browser):
+def test_stapler_through_the_page(server, work, chromium):
     """The README's stapler walkthrough through the page alone, then the package against the CLI's."""
     shots = _shot_dirs(work)
     st1 = work / "st1"
-    with browser.new_context(viewport=VIEWPORT) as ctx:
+    with chromium.new_context(viewport=VIEWPORT) as ctx:
         pg = Page(ctx.new_page(), shots)
         try:
             pg.open(server)
@@ -449,7 +412,7 @@ def _inside_area(mesh, origin, normal) -> float:
     return float(cut.area) if cut is not None and len(cut.faces) else 0.0
 
 
-def test_tools_through_the_page(browser, tmp_path):
+def test_tools_through_the_page(chromium, tmp_path):
     """Rectangle, pick, brush, the plane and box gizmos, the axis gizmo and scrub-to-limit, each done
     with the mouse in the browser on a scan of three separate blocks, each checked in faom.yaml and
     the parts against geometry computed here (trimesh's own cuts, the blocks' own faces)."""
@@ -471,7 +434,7 @@ def test_tools_through_the_page(browser, tmp_path):
         return Project.load(m).data["segmentation"]["steps"][-1]
 
     try:
-        with browser.new_context(viewport=VIEWPORT) as ctx:
+        with chromium.new_context(viewport=VIEWPORT) as ctx:
             pg = Page(ctx.new_page(), _shot_dirs(tmp_path))
             pg.open(port)
 

@@ -9,12 +9,9 @@ Screenshots go to ``tmp/shots`` of the test (and to ``$TRACK_UI_SHOTS`` when set
 
 from __future__ import annotations
 
-import http.client
 import json
 import os
 import re
-import shutil
-import socket
 import subprocess
 import sys
 import time
@@ -22,21 +19,15 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from browser import free_port, need_browser, raw_get
 from test_track import BOX, frame_errors, perturbed, semi_real
 
 ROOT = Path(__file__).resolve().parents[1]
-CHROMIUM = shutil.which("chromium") or "/usr/bin/chromium"
 VIEWPORT = {"width": 1440, "height": 540}   # the frame (720 px wide here) clear of the panel; few pixels to draw
 SHOWN_AT = {"lid_hinge": 0.6}     # the Model view's lid: open, so the inside of the box can be clicked
 MODEL_VIEW = "front-left"         # the side of the box the first camera sees
 
 pytestmark = pytest.mark.real
-
-
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 @pytest.fixture(scope="module")
@@ -53,15 +44,13 @@ def work(real_data, tmp_path_factory):
 @pytest.fixture(scope="module")
 def server(work):
     """`reart-data click-pairs` in its own process, as an annotator starts it; yields its port."""
-    pytest.importorskip("playwright.sync_api", reason="playwright (the dev extra) is not installed")
-    if not Path(CHROMIUM).is_file():
-        pytest.skip("no chromium (scripts/install-system-deps.sh installs it)")
+    need_browser()
     tmp, _ = work
     log_path = tmp / "page.log"
     log = open(log_path, "w")
     proc = subprocess.Popen([sys.executable, "-m", "reart_data.cli", "click-pairs", str(tmp / "seq"), "--layout",
                              "reart", "--model", str(BOX.parent), "--out", str(tmp / "clicks.txt"), "--port",
-                             str(_free_port()), "--joint", *(f"{k}={v}" for k, v in SHOWN_AT.items())],
+                             str(free_port()), "--joint", *(f"{k}={v}" for k, v in SHOWN_AT.items())],
                             stdout=log, stderr=subprocess.STDOUT, cwd=ROOT)
     port = None
     for _ in range(1200):
@@ -82,22 +71,14 @@ def server(work):
     log.close()
 
 
-def _get(port: int, raw_path: str) -> tuple[int, bytes]:
-    c = http.client.HTTPConnection("127.0.0.1", port, timeout=10)
-    c.putrequest("GET", raw_path, skip_accept_encoding=True)
-    c.endheaders()
-    r = c.getresponse()
-    return r.status, r.read()
-
-
 def test_page_serves_no_files(server, work):
     """The page is served; the frame, the model and traversal attempts are not."""
     tmp, _ = work
-    status, body = _get(server, "/")
+    status, body = raw_get(server, "/")
     assert status == 200 and b"<html" in body.lower()
     for path in ("/../clicks.txt", "/%2e%2e/%2e%2e/%2e%2e/etc/passwd", "/..%2f..%2fetc%2fpasswd", "/seq/frame_000",
                  "/" + str(tmp / "seq" / "frame_000" / "frame.json"), "/" + str(BOX), "//etc/passwd"):
-        status, body = _get(server, path)
+        status, body = raw_get(server, path)
         assert status == 404, (path, status)
         assert b"root:" not in body
 
@@ -145,11 +126,9 @@ class Page:
 
 
 @pytest.mark.slow
-def test_pairs_clicked_in_the_browser_fit_within_limits(server, work):
+def test_pairs_clicked_in_the_browser_fit_within_limits(server, work, chromium):
     """Three pairs clicked on the page (pixels 5 px off), Fit, Save: the page's fit is within 2 deg /
     5 mm per part and 2 deg on the lid, and the saved file gives back the clicked pairs."""
-    from playwright.sync_api import sync_playwright
-
     from reart_data.model import ArticulatedModel
     from reart_data.track import parse_clicks
     from reart_data.track.clicks import expand_clicks
@@ -168,44 +147,42 @@ def test_pairs_clicked_in_the_browser_fit_within_limits(server, work):
     want_px = perturbed(data.clicks_px, 5.0, seed=1)
     fov = vertical_fov(frame)
     t0 = time.perf_counter()
-    with sync_playwright() as pw:
-        br = pw.chromium.launch(executable_path=CHROMIUM, headless=True,
-                                args=["--use-angle=swiftshader", "--enable-unsafe-swiftshader", "--no-sandbox"])
-        try:
-            pg = Page(br.new_page(viewport=VIEWPORT))
-            pg.p.goto(f"http://127.0.0.1:{server}/")
-            pg.p.get_by_role("button", name="Fit", exact=True).wait_for(timeout=120_000)
-            pg.p.wait_for_timeout(1000)
-            try:   # the software-WebGL notice of a GPU-less browser
-                pg.p.locator(".mantine-Notification-closeButton").first.click(timeout=5_000, force=True)
-            except Exception:  # noqa: BLE001 -- only a notice
-                pass
-            t_load = time.perf_counter() - t0
-            box = pg.p.locator("canvas").first.bounding_box()
-            at = np.array([box["x"], box["y"]])
+    page = chromium.new_page(viewport=VIEWPORT)
+    try:
+        pg = Page(page)
+        pg.p.goto(f"http://127.0.0.1:{server}/")
+        pg.p.get_by_role("button", name="Fit", exact=True).wait_for(timeout=120_000)
+        pg.p.wait_for_timeout(1000)
+        try:   # the software-WebGL notice of a GPU-less browser
+            pg.p.locator(".mantine-Notification-closeButton").first.click(timeout=5_000, force=True)
+        except Exception:  # noqa: BLE001 -- only a notice
+            pass
+        t_load = time.perf_counter() - t0
+        box = pg.p.locator("canvas").first.bounding_box()
+        at = np.array([box["x"], box["y"]])
 
-            def screen(p_view: np.ndarray) -> np.ndarray:
-                return at + screen_of(p_view, fov, box["width"], box["height"])[0]
+        def screen(p_view: np.ndarray) -> np.ndarray:
+            return at + screen_of(p_view, fov, box["width"], box["height"])[0]
 
-            # the model points in one view, then their pixels in the other (pair n: the n-th of each)
-            assert f"seen {MODEL_VIEW}" in pg.click(MODEL_VIEW)
-            for i, p in enumerate(data.clicks_model, start=1):
-                msg = pg.click_at(screen(apply(T_view_model, p)))
-                assert f"pair {i}: model point" in msg, msg
-            assert "view Frame" in pg.click("Frame")
-            for i, uv in enumerate(want_px, start=1):
-                msg = pg.click_at(screen(K.backproject_pixels(uv[None], np.ones(1))))
-                assert f"pair {i}: pixel" in msg, msg
-            t_clicks = time.perf_counter() - t0
-            msg = pg.click("Fit", timeout=300)
-            assert msg.startswith("✔") and "fit: residual" in msg and "good" in msg, msg
-            pg.p.wait_for_timeout(500)
-            for d in shots:
-                pg.p.screenshot(path=str(d / "track_page_fit.png"))
-            msg = pg.click("Save")
-            assert "saved 3 pairs to clicks.txt" in msg and "not fitted" not in msg, msg
-        finally:
-            br.close()
+        # the model points in one view, then their pixels in the other (pair n: the n-th of each)
+        assert f"seen {MODEL_VIEW}" in pg.click(MODEL_VIEW)
+        for i, p in enumerate(data.clicks_model, start=1):
+            msg = pg.click_at(screen(apply(T_view_model, p)))
+            assert f"pair {i}: model point" in msg, msg
+        assert "view Frame" in pg.click("Frame")
+        for i, uv in enumerate(want_px, start=1):
+            msg = pg.click_at(screen(K.backproject_pixels(uv[None], np.ones(1))))
+            assert f"pair {i}: pixel" in msg, msg
+        t_clicks = time.perf_counter() - t0
+        msg = pg.click("Fit", timeout=300)
+        assert msg.startswith("✔") and "fit: residual" in msg and "good" in msg, msg
+        pg.p.wait_for_timeout(500)
+        for d in shots:
+            pg.p.screenshot(path=str(d / "track_page_fit.png"))
+        msg = pg.click("Save")
+        assert "saved 3 pairs to clicks.txt" in msg and "not fitted" not in msg, msg
+    finally:
+        page.close()
     seconds = time.perf_counter() - t0
 
     clicks, states = expand_clicks([f"@{tmp / 'clicks.txt'}"])
@@ -268,7 +245,7 @@ def test_click_pairs_bad_input_is_one_line(work):
                         (["--joint", "hinge=0.3"], "no actuated joint named 'hinge'")):
         r = subprocess.run([sys.executable, "-m", "reart_data.cli", "click-pairs", str(tmp / "seq"), "--layout",
                             "reart", "--model", str(BOX.parent), "--out", str(tmp / "bad.txt"), "--port",
-                            str(_free_port()), *extra], capture_output=True, text=True, timeout=120, cwd=ROOT)
+                            str(free_port()), *extra], capture_output=True, text=True, timeout=120, cwd=ROOT)
         assert r.returncode == 2 and says in r.stderr, r.stderr
         assert len(r.stderr.strip().splitlines()) == 1, r.stderr
         assert not (tmp / "bad.txt").exists()
