@@ -5,6 +5,7 @@ PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 REAL ?= $(abspath ../shared/real)
 BACKGROUNDS ?=
+TEST_WORKERS ?= auto   # pytest-xdist processes (auto: one per core; 0 runs the tests in this process)
 OUT ?= $(if $(BACKGROUNDS),out/demo-$(notdir $(abspath $(BACKGROUNDS))),out/demo)
 export REART_REAL_DATA ?= $(if $(wildcard $(REAL)),$(REAL),)
 
@@ -23,7 +24,7 @@ demo: $(STAMP)
 	$(VENV)/bin/samert demo --out $(OUT) $(if $(BACKGROUNDS),--backgrounds $(BACKGROUNDS))
 
 test: $(STAMP)
-	$(PY) -m pytest -q --durations=25 $(PYTEST_ARGS)
+	$(PY) -m pytest -q -n $(TEST_WORKERS) --dist loadgroup --durations=25 $(PYTEST_ARGS)
 
 bench: $(STAMP)
 	$(PY) bench/render.py --platforms egl,osmesa

@@ -28,6 +28,20 @@ def _required() -> bool:
     return os.environ.get("REART_REQUIRE_REAL_DATA") == "1"
 
 
+# Modules whose tests share one costly session fixture run on one pytest-xdist worker (`make test`
+# runs `-n auto --dist loadgroup`): the README's stapler walkthrough (tests/conftest.py) and the
+# small job (tests/small_job.py) are then made once, not once per worker.
+SHARED_GROUPS = {"test_faom_cli": "stapler_walkthrough", "test_faom_ui": "stapler_walkthrough",
+                 "test_job": "small_job", "test_reliability": "small_job"}
+
+
+def pytest_itemcollected(item) -> None:
+    """Give every test its module's xdist group (SHARED_GROUPS merge some), so a module's
+    module-scoped fixtures are made on one worker only; set as each test is collected, before
+    xdist reads the groups in ``pytest_collection_modifyitems``."""
+    item.add_marker(pytest.mark.xdist_group(SHARED_GROUPS.get(item.path.stem, item.path.stem)))
+
+
 def pytest_collection_modifyitems(config, items) -> None:
     for item in items:
         if "real_data" in getattr(item, "fixturenames", ()):
