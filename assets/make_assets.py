@@ -4,6 +4,7 @@
     .venv/bin/python assets/make_assets.py                 # every library, into assets/
     .venv/bin/python assets/make_assets.py --only models --preview /tmp/assets_preview
     .venv/bin/python assets/make_assets.py --scans ../shared/real/scans   # where the real scans are
+    .venv/bin/python assets/make_assets.py --variants 4 --out out/reartnocs/models_more   # training-only models
 
 Real scans (``assets/scan_models.py``). The real-scan models (``models/<category>/<id>_scan``) and
 the rigid distractors (``distractors/``) are built from the real scans in ``--scans`` (default
@@ -165,6 +166,35 @@ def build_models(out_dir: Path, build_one: BuildModel, only: list[str] | None = 
     return records
 
 
+def build_variants(out_dir: Path, n: int, seed: int, build_one: BuildModel, progress: bool = True) -> list[dict]:
+    """``n`` training-only variants per category (``shapes.variants``) built like the catalogue's
+    models into the model library ``out_dir`` (``index.json``, every model ``split: seen``;
+    ``build_report.json``). A variant FAOM cannot build (its check fails after refine) is left
+    out with a warning and listed under ``failed`` in the report."""
+    specs = [s for c in shapes.VARIANT_CATEGORIES for s in shapes.variants(c, n, seed)]
+    records, entries, failed = [], [], []
+    with tempfile.TemporaryDirectory(prefix="make_assets_work_") as work_root:
+        for k, spec in enumerate(tqdm(specs, desc="variants", unit="model", disable=not progress)):
+            rng = np.random.default_rng([SEED, seed, k])
+            try:
+                rec = build_one(spec, out_dir / spec.category / spec.model_id, Path(work_root) / spec.model_id, rng)
+            except (RuntimeError, InputError) as e:
+                log.warning("variant %s left out: %s", spec.model_id, str(e).splitlines()[0])
+                failed.append({"id": spec.model_id, "error": str(e).splitlines()[0]})
+                continue
+            records.append(rec)
+            entries.append({"id": spec.model_id, "category": spec.category,
+                            "seed_category": SEED_CATEGORY.get(spec.category, spec.category),
+                            "urdf": rec["urdf"], "split": "seen", "description": spec.description,
+                            "source": f"synthetic training variant (assets/shapes.py variants, seed {seed}) "
+                                      "through FAOM (assets/faom_build.py)",
+                            "joints": [{"name": j.name, "type": j.type} for j in spec.joints]})
+    write_json(out_dir / "index.json", {"format": MODELS_FORMAT, "generator": "assets/make_assets.py --variants",
+                                        "models": entries})
+    write_json(out_dir / "build_report.json", {"models": records, "failed": failed, "variants": n, "seed": seed})
+    return records
+
+
 # -------------------------------------------------------------------------------- backgrounds
 
 def build_backgrounds(out_dir: Path, only: list[str] | None = None, progress: bool = True) -> list[str]:
@@ -215,13 +245,37 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--preview", type=Path, help="also write contact sheets of the results to this folder")
     ap.add_argument("--check-determinism", action="store_true",
                     help="build twice into temporary folders and compare every file's bytes")
+    ap.add_argument("--variants", type=int, metavar="N",
+                    help="build only N training-only variants per category (shapes.variants; all split 'seen') "
+                    "as one model library at --out (outside assets/)")
+    ap.add_argument("--seed", type=int, default=1, help="the variants' seed (default 1)")
     ap.add_argument("--quiet", "-q", action="store_true")
     args = ap.parse_args(argv)
     if args.ids and args.out.resolve() == HERE:
         ap.error("--ids builds a partial library: give another --out (e.g. /tmp/assets)")
+    if args.variants is not None and (args.variants < 1 or args.out.resolve() == HERE
+                                      or HERE in args.out.resolve().parents):
+        ap.error("--variants needs N >= 1 and an --out outside assets/ (e.g. out/reartnocs/models_more)")
     logging.basicConfig(level=logging.WARNING if args.quiet else logging.INFO, format="%(message)s")
     progress = not args.quiet
     from faom_build import build_with_faom  # noqa: PLC0415
+
+    if args.variants is not None:
+        if args.check_determinism:
+            with tempfile.TemporaryDirectory(prefix="make_assets_det_") as d:
+                digests = []
+                for name in ("a", "b"):
+                    with atomic_folder(Path(d) / name) as tmp:
+                        build_variants(tmp, args.variants, args.seed, build_with_faom, progress)
+                    digests.append(tree_digest(Path(d) / name))
+                da, db = digests
+                differ = sorted(k for k in set(da) | set(db) if da.get(k) != db.get(k))
+                print(f"determinism: {len(da)} files, {len(differ)} differ" + "".join(f"\n  {k}" for k in differ))
+                return 1 if differ else 0
+        with atomic_folder(args.out) as tmp:
+            records = build_variants(tmp, args.variants, args.seed, build_with_faom, progress)
+        print(f"{args.out}: {len(records)} variants, {total_size(args.out) / 2**20:.2f} MiB")
+        return 0
 
     try:
         scans = scan_models.find_scans(args.scans)

@@ -66,6 +66,7 @@ CKPT_FORMAT = "reartnocs/checkpoint/1"
 # A category whose validation instances took the mirrored labels less often than this has learned
 # its handedness (it is not mirror-symmetric): its poses are fitted as predicted, never mirrored.
 MIRROR_RATE_MIN = 0.1
+LR_SCHEDULES = ("step", "cosine")
 
 
 @dataclass
@@ -99,6 +100,7 @@ class TrainConfig:
     weights: list[float] = field(default_factory=lambda: list(PAPER_WEIGHTS))
     type_ce: bool = True              # the joint type term adds cross-entropy to 1 - IoU (reartnocs.loss)
     lr_decay_epochs: int = 0          # halve the learning rate every this many epochs (0 = never)
+    lr_schedule: str = "step"         # "step": lr_decay_epochs; "cosine": lr -> 0 over the step budget
     max_steps_per_epoch: int = 0      # 0 = the whole epoch
     max_minutes: float = 0.0          # stop (with a checkpoint) after this long; 0 = no limit
     checkpoint_every: int = 100       # steps
@@ -170,7 +172,22 @@ def load_config(path: str | Path) -> Config:
         raise InputError(f"'model.frame' must be one of {', '.join(INPUT_FRAMES)}", path)
     if len(cfg.train.weights) != 5:
         raise InputError("'train.weights' needs 5 numbers (seg, nocs, loc, axis, type)", path)
+    if cfg.train.lr_schedule not in LR_SCHEDULES:
+        raise InputError(f"'train.lr_schedule' must be one of {', '.join(LR_SCHEDULES)}", path)
+    if cfg.train.lr_schedule == "cosine" and cfg.train.max_steps_per_epoch <= 0:
+        raise InputError("'train.lr_schedule: cosine' needs a step budget: 'train.max_steps_per_epoch' > 0 "
+                         "(the budget is epochs x max_steps_per_epoch)", path)
     return cfg
+
+
+def learning_rate(t: TrainConfig, epoch: int, global_step: int) -> float:
+    """The learning rate of a step: ``"step"`` halves ``t.lr`` every ``t.lr_decay_epochs`` epochs;
+    ``"cosine"`` goes from ``t.lr`` to 0 along half a cosine over the step budget
+    ``t.epochs * t.max_steps_per_epoch`` (``global_step`` steps done before this one)."""
+    if t.lr_schedule == "cosine":
+        total = max(t.epochs * t.max_steps_per_epoch, 1)
+        return t.lr * 0.5 * (1.0 + math.cos(math.pi * min(global_step, total) / total))
+    return t.lr * (0.5 ** (epoch // t.lr_decay_epochs) if t.lr_decay_epochs > 0 else 1.0)
 
 
 def held_out_models(cfg: Config) -> set[str]:
@@ -280,7 +297,7 @@ def train(cfg: Config, resume: bool = True, progress: bool = True) -> dict:
     model.train()
     while state["epoch"] < t.epochs and not stopped:
         epoch = state["epoch"]
-        lr = t.lr * (0.5 ** (epoch // t.lr_decay_epochs) if t.lr_decay_epochs > 0 else 1.0)
+        lr = learning_rate(t, epoch, state["global_step"])
         run.set_lr(lr)
         ds.set_epoch(epoch)
         skip = state["step"]
@@ -292,6 +309,8 @@ def train(cfg: Config, resume: bool = True, progress: bool = True) -> dict:
             if t.max_steps_per_epoch and i >= t.max_steps_per_epoch:
                 break
             batch = _batch_to(batch, device)
+            if t.lr_schedule == "cosine":
+                run.set_lr(learning_rate(t, epoch, state["global_step"]))
             terms = run.step(*reart_loss(model(batch["feat"]), batch, tuple(t.weights), cfg.model.mirror_nocs,
                                          type_ce=t.type_ce))
             state["step"] = i + 1

@@ -460,27 +460,167 @@ def test_train_resume_and_eval_end_to_end(toy, tmp_path, capsys):
     assert main(["-q", "train", str(bad)]) == 2
 
 
-def test_shipped_configs_load():
+def test_cosine_schedule_over_the_step_budget(toy, tmp_path):
+    """``train.lr_schedule: cosine``: the learning rate of each step follows half a cosine from
+    ``lr`` to 0 over ``epochs x max_steps_per_epoch`` steps, across a resumption; without a step
+    budget the config is refused."""
+    import yaml
+
+    from reart_data.errors import InputError
+    from reartnocs.cli import main
+    from reartnocs.train import learning_rate, load_checkpoint, load_config
+
+    cfg = {"data": {"train": [str(toy)]},
+           "model": {"num_points": 128, "width": 0.25, "npoints": [32, 16, 8], "radii": [0.2, 0.4, 0.8],
+                     "nsamples": [8, 8, 8], "head_channels": 16},
+           "train": {"epochs": 2, "batch_size": 2, "workers": 0, "lr": 0.01, "max_steps_per_epoch": 2,
+                     "lr_schedule": "cosine", "checkpoint_every": 1},
+           "out": str(tmp_path / "run")}
+    path = tmp_path / "cfg.yaml"
+    path.write_text(yaml.safe_dump(cfg))
+    t = load_config(path).train
+    assert [round(learning_rate(t, 0, s), 6) for s in range(5)] == [0.01, 0.008536, 0.005, 0.001464, 0.0]
+    assert learning_rate(t, 9, 3) == learning_rate(t, 0, 3)               # a function of the step only
+    path.write_text(yaml.safe_dump({**cfg, "train": {**cfg["train"], "epochs": 1}}))
+    assert main(["-q", "train", str(path)]) == 0                          # steps 0, 1 (budget: 2 x 2)
+    path.write_text(yaml.safe_dump(cfg))
+    assert main(["-q", "train", str(path)]) == 0                          # resumes: steps 2, 3
+    state = load_checkpoint(tmp_path / "run" / "last.pt")
+    assert state["global_step"] == 4
+    assert state["optimizer"]["param_groups"][0]["lr"] == pytest.approx(0.01 * 0.5 * (1 + np.cos(np.pi * 3 / 4)))
+    assert [row["lr"] for row in state["history"]] == pytest.approx([0.01, 0.005])
+    path.write_text(yaml.safe_dump({**cfg, "train": {**cfg["train"], "max_steps_per_epoch": 0}}))
+    with pytest.raises(InputError, match="step budget"):
+        load_config(path)
+    path.write_text(yaml.safe_dump({**cfg, "train": {**cfg["train"], "lr_schedule": "linear"}}))
+    with pytest.raises(InputError, match="lr_schedule"):
+        load_config(path)
+
+
+def test_shipped_configs_load(tmp_path):
     from pathlib import Path
+
+    import yaml
 
     from reartnocs.train import load_config
     from samert.config import load_config as load_job
 
     root = Path(__file__).resolve().parents[1] / "configs"
-    for name in ("reartnocs_toy.yaml", "reartnocs_assets.yaml"):
+    unseen = {f"{c}_03" for c in ("box", "stapler", "cutter", "drawer", "scissors")}
+    for name in ("reartnocs_toy.yaml", "reartnocs_assets.yaml", "reartnocs_more.yaml"):
         cfg = load_config(root / name)
         assert cfg.train.weights == [1, 10, 1, 0.5, 1] and cfg.model.max_parts == 8
-        if name == "reartnocs_assets.yaml":
+        if name != "reartnocs_toy.yaml":
             assert cfg.model.frame == "desk" and cfg.model.mirror_nocs and cfg.train.max_minutes <= 60
-            assert set(cfg.data.unseen_models) == {f"{c}_03" for c in ("box", "stapler", "cutter", "drawer",
-                                                                      "scissors")}
+            assert set(cfg.data.unseen_models) == unseen
         else:
             assert set(cfg.data.unseen_models) == {"laptop_10040", "eyeglasses_101287"}
-    # the generation jobs of the assets run's data: seen models for training, unseen for the test
-    jobs = {p.stem: load_job(p) for p in sorted((root / "reartnocs_data").glob("*.yaml"))}
-    assert set(jobs) == {"train_syn", "train_ucn", "val_seen", "test_unseen"}
-    assert [jobs[k].models.split for k in ("train_syn", "train_ucn", "val_seen", "test_unseen")] == \
-        ["seen", "seen", "seen", "unseen"]
-    assert len({j.seed for j in jobs.values()}) == 4
-    assert all(Path(j.models.library).resolve() == (root.parent / "assets" / "models").resolve()
-               for j in jobs.values())
+    more = load_config(root / "reartnocs_more.yaml")   # the budget is steps, the cosine over them
+    assert more.train.lr_schedule == "cosine" and more.train.epochs * more.train.max_steps_per_epoch > 0
+    assert more.data.train[:2] == load_config(root / "reartnocs_assets.yaml").data.train
+    # the generation jobs of the assets run's data: seen models for training, unseen for the test;
+    # the training-only variants (assets/make_assets.py --variants) in a library outside assets/
+    more_lib = (root.parent / "out" / "reartnocs" / "models_more").resolve()
+    jobs = {}
+    for p in sorted((root / "reartnocs_data").glob("*.yaml")):
+        raw = yaml.safe_load(p.read_text())
+        if (p.parent / raw["models"]["library"]).resolve() == more_lib:   # built by the user: not in a checkout
+            raw["models"]["library"] = str(root.parent / "assets" / "models")
+            raw["backgrounds"]["library"] = str((p.parent / raw["backgrounds"]["library"]).resolve())
+            (tmp_path / p.name).write_text(yaml.safe_dump(raw))
+            jobs[p.stem] = load_job(tmp_path / p.name)
+            jobs[p.stem].models.library = str(more_lib)
+        else:
+            jobs[p.stem] = load_job(p)
+    assert set(jobs) == {"train_syn", "train_ucn", "val_seen", "test_unseen", "test_unseen_ucn", "train_more_syn",
+                         "train_more_ucn"}
+    assert [jobs[k].models.split for k in ("train_syn", "train_ucn", "val_seen", "test_unseen", "test_unseen_ucn")] \
+        == ["seen", "seen", "seen", "unseen", "unseen"]
+    assert len({j.seed for j in jobs.values()}) == 7
+    assets = (root.parent / "assets" / "models").resolve()
+    assert all(Path(jobs[k].models.library).resolve() == assets for k in ("train_syn", "train_ucn", "val_seen",
+                                                                          "test_unseen", "test_unseen_ucn"))
+    for k in ("train_more_syn", "train_more_ucn"):
+        assert Path(jobs[k].models.library) == more_lib
+        assert jobs[k].models.split == "seen" and jobs[k].models.unseen_per_category == 0
+
+
+def _commands_block() -> str:
+    from pathlib import Path
+
+    text = (Path(__file__).resolve().parents[1] / "docs" / "reartnocs.md").read_text()
+    section = text.split("\n## Commands", 1)[1].split("\n## ", 1)[0]
+    import re
+
+    return re.search(r"```bash\n(.*?)```", section, re.S).group(1).replace("\\\n", " ")
+
+
+def test_every_documented_command_runs(toy, tmp_path):
+    """docs/reartnocs.md's "Commands", on tiny data: every ``reartnocs`` command runs (the datasets
+    replaced by the toy, each shipped training config by a tiny copy of it with the same ``out``
+    under a temporary folder); the data steps' job configs and scripts exist, the variants' job
+    configs name the library the variants command writes, and ``make_assets.py`` takes the options
+    the docs give it (building and generating are the assets' and samert's tests)."""
+    import shlex
+    import sys
+    from pathlib import Path
+
+    import yaml
+
+    from reartnocs.cli import main
+
+    root = Path(__file__).resolve().parents[1]
+    out = tmp_path / "out"
+    tiny = {"model": {"num_points": 128, "width": 0.25, "npoints": [32, 16, 8], "radii": [0.2, 0.4, 0.8],
+                      "nsamples": [8, 8, 8], "head_channels": 16},
+            "train": {"epochs": 1, "max_steps_per_epoch": 2, "batch_size": 2, "workers": 0, "val_batches": 1}}
+    seen = set()
+    for line in _commands_block().splitlines():
+        line = line.strip()
+        if not line or line.startswith("#") or line == "done":
+            continue
+        words = shlex.split(line.split(";")[0] if line.startswith("for ") else line)
+        if line.startswith("for "):   # the job loops: "for job in CFG:OUT ...; do samert generate ..."
+            for pair in words[3:]:
+                assert (root / "configs" / "reartnocs_data" / f"{pair.split(':')[0]}.yaml").is_file(), pair
+            continue
+        if words[0] == ".venv/bin/samert":
+            assert words[1] == "generate", line
+            continue
+        if words[0] == ".venv/bin/pip":
+            continue
+        if words[0] == ".venv/bin/python" and words[1] == "assets/make_assets.py":
+            sys.path.insert(0, str(root / "assets"))
+            import make_assets
+
+            opts = words[2:]
+            lib = Path(opts[opts.index("--out") + 1])
+            for job in ("train_more_syn", "train_more_ucn"):
+                raw = yaml.safe_load((root / "configs" / "reartnocs_data" / f"{job}.yaml").read_text())
+                assert (root / "configs" / "reartnocs_data" / raw["models"]["library"]).resolve() == \
+                    (root / lib).resolve()
+            with pytest.raises(SystemExit) as e:   # the options parse: --help lists them and exits 0
+                make_assets.main([*opts, "--help"])
+            assert e.value.code == 0
+            seen.add("make_assets")
+            continue
+        assert words[0] == ".venv/bin/reartnocs", line
+        argv = []
+        for tok in words[1:]:
+            if tok.startswith("configs/reartnocs_") and tok.endswith(".yaml"):
+                cfg = yaml.safe_load((root / tok).read_text())
+                cfg["data"] = {"train": [str(toy)], "val": [str(toy)], "unseen_models": cfg["data"]["unseen_models"]}
+                cfg["model"].update(tiny["model"])
+                cfg["train"].update(tiny["train"])
+                cfg["out"] = str(out / Path(cfg["out"]).relative_to("out/reartnocs"))
+                tok = str(tmp_path / Path(tok).name)
+                Path(tok).write_text(yaml.safe_dump(cfg))
+            elif tok.startswith("out/reartnocs/a_"):
+                tok = str(toy)
+            elif tok.startswith("out/reartnocs/"):
+                tok = str(out / Path(tok).relative_to("out/reartnocs"))
+            argv.append(tok)
+        assert main(["-q", *argv]) == 0, line
+        seen.add(argv[0])
+    assert seen >= {"make_assets", "train", "eval", "oracle"}, seen
+    assert (out / "runs" / "more" / "eval" / "report.json").is_file()
