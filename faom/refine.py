@@ -42,7 +42,9 @@ any line above its rim never collides), so the refinement combines:
    parent. The cost is the weighted mean of ``|d_q - d_0|`` over those samples and states
    (fraction of the diagonal). A hinge line offset from the true one makes the contact next to
    it either sink into the parent or lift off, linearly in the offset; the position (two
-   offsets perpendicular to the axis) is searched on a coarse then a fine grid, then the
+   offsets perpendicular to the axis) is searched on a coarse then a fine grid (a grid line
+   whose states farthest from rest alone already cost more than the best so far is rated no
+   further: it cannot win), then the
    position is polished (Nelder-Mead; the direction too when it was not snapped); finally a
    *knuckle* (a convincingly cylindrical patch of the child around the line, a hinge barrel:
    :func:`faom.joints.knuckle_axis`) within 3 % of the diagonal moves the line onto its axis,
@@ -157,9 +159,18 @@ class ContactCost:
         if lo < q0:
             qs.extend(np.linspace(q0, lo, opt.n_states + 1)[1:])
         self.qs = np.array(qs)
+        # the state farthest from rest on each side (most drift): rated first against a bound
+        self._far = []
+        for side in (np.flatnonzero(self.qs > q0), np.flatnonzero(self.qs < q0)):
+            if len(side):
+                self._far.append(int(side[np.argmax(np.abs(self.qs[side] - q0))]))
         self.evals = 0
 
-    def __call__(self, origin: np.ndarray, axis: np.ndarray) -> float:
+    def __call__(self, origin: np.ndarray, axis: np.ndarray, bound: float = np.inf) -> float:
+        """The cost of the line. With ``bound`` (a grid search's best so far), where the states
+        farthest from rest alone (each state's drift is >= 0) already make the cost no smaller than
+        ``bound``, that lower bound is returned instead (>= ``bound``: the line cannot be the best;
+        margin 1e-9 relative, far above rounding); a cost below ``bound`` is always the exact one."""
         self.evals += 1
         a = unit(axis)
         diag = self.sw.diag
@@ -170,21 +181,36 @@ class ContactCost:
             return 1.0
         pts, d0, w = self.pts[keep], self.d0[keep], w[keep]
         nrm = None if self.normals is None else self.normals[keep]
-        total = 0.0
-        for q in self.qs:
-            T = motion("revolute", origin, a, q)
-            cur = pts @ T[:3, :3].T + T[:3, 3]
-            if nrm is None:
-                d = self.sw._dist(self.sw._parent_scene, cur)
-                v = np.abs(d - d0)
-            else:
+        # far from any contact the weights vanish: penalise the lost support
+        support = float(w.sum()) / max(1.0, 0.05 * len(self.pts))
+        penalty = 0.01 * max(0.0, 1.0 - support)
+        terms: dict[int, float] = {}  # each state's weighted mean drift
+
+        def rate_states(idx: list[int]) -> None:
+            # the states' distances in one query (each sample's distance is its own)
+            ds, n = self._dists(pts, origin, a, idx), len(pts)
+            for k, i in enumerate(idx):
+                terms[i] = float((w * np.abs(ds[k * n:(k + 1) * n] - d0)).sum() / w.sum())
+
+        if nrm is None:
+            if np.isfinite(bound) and len(self._far) < len(self.qs):
+                rate_states(self._far)
+                low = sum(terms.values()) / len(self.qs) / diag + penalty
+                if low * (1.0 - 1e-9) >= bound:
+                    return low
+            rate_states([i for i in range(len(self.qs)) if i not in terms])
+        else:
+            for i, q in enumerate(self.qs):
+                T = motion("revolute", origin, a, q)
+                cur = pts @ T[:3, :3].T + T[:3, 3]
                 d, c = _closest(self.sw._parent_scene, cur)
                 sunk = np.einsum("ij,ij->i", c - cur, nrm @ T[:3, :3].T) < 0
                 v = np.where(sunk, self.opt.sink_weight * d, np.abs(d - d0))
-            total += float((w * v).sum() / w.sum())
-        # far from any contact the weights vanish: penalise the lost support
-        support = float(w.sum()) / max(1.0, 0.05 * len(self.pts))
-        return total / len(self.qs) / diag + 0.01 * max(0.0, 1.0 - support)
+                terms[i] = float((w * v).sum() / w.sum())
+        total = 0.0
+        for i in range(len(self.qs)):  # summed in the states' order, whichever were rated first
+            total += terms[i]
+        return total / len(self.qs) / diag + penalty
 
 
     def whole(self, origin: np.ndarray, axis: np.ndarray) -> float:
@@ -196,11 +222,33 @@ class ContactCost:
         if not len(self.pts) or len(self.qs) == 0:
             return 1.0
         total = 0.0
-        for q in self.qs:
-            T = motion("revolute", origin, a, q)
-            d = self.sw._dist(self.sw._parent_scene, self.pts @ T[:3, :3].T + T[:3, 3])
-            total += float(np.abs(d - self.d0).mean())
+        ds, n = self._dists(self.pts, origin, a, range(len(self.qs))), len(self.pts)
+        for i in range(len(self.qs)):
+            total += float(np.abs(ds[i * n:(i + 1) * n] - self.d0).mean())
         return total / len(self.qs) / self.sw.diag
+
+    def _dists(self, pts: np.ndarray, origin: np.ndarray, a: np.ndarray, idx) -> np.ndarray:
+        """The distances to the parent of ``pts`` turned about the line to the cost's states ``idx``,
+        state after state, in one query."""
+        cur = []
+        for i in idx:
+            T = self._motion(origin, a, self.qs[i])
+            cur.append(pts @ T[:3, :3].T + T[:3, 3])
+        return self.sw._dist(self.sw._parent_scene, np.concatenate(cur))
+
+    def _motion(self, origin: np.ndarray, a: np.ndarray, q: float) -> np.ndarray:
+        """``motion("revolute", origin, a, q)``, its rotations kept for the last direction (a grid
+        search tries many origins along one direction)."""
+        key = a.tobytes()
+        if getattr(self, "_rot_key", None) != key:
+            self._rot_key, self._rots = key, {}
+        R = self._rots.get(q)
+        if R is None:
+            R = self._rots[q] = axis_angle(a, q)
+        T = np.eye(4)
+        T[:3, :3] = R
+        T[:3, 3] = origin - R @ origin
+        return T
 
 
 def _closest(scene, pts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -216,9 +264,7 @@ def _toward_parent_normals(sw: Sweeper, pts: np.ndarray) -> np.ndarray:
     not quite touch (outward child normals otherwise)."""
     import open3d as o3d
 
-    from .sweep import _scene
-
-    ans = _scene(sw.moving_mesh).compute_closest_points(o3d.core.Tensor(np.asarray(pts, np.float32)))
+    ans = sw.scene(sw.moving_mesh).compute_closest_points(o3d.core.Tensor(np.asarray(pts, np.float32)))
     n = ans["primitive_normals"].numpy().astype(float)
     n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-12)
     d, c = _closest(sw._parent_scene, pts)
@@ -263,7 +309,7 @@ def refine_revolute(sw: Sweeper, origin, axis, lower: float, upper: float,
         for dx in ks:
             for dy in ks:
                 o = center + e1 * dx + e2 * dy
-                c_ = cost(o, axis)
+                c_ = cost(o, axis, bound=best_c)  # the exact cost where it is below best_c
                 if c_ < best_c:
                     best, best_c = o, c_
         return best, best_c
@@ -358,12 +404,12 @@ def _angle(a, b) -> float:
 
 def _box_edges(mesh) -> list[tuple[np.ndarray, np.ndarray]]:
     """The 12 edges (midpoint, direction) of a mesh's axis-aligned box and of its oriented box."""
-    import trimesh
+    from .joints import oriented_bounds
 
     out = []
     boxes = [(np.eye(4), mesh.bounds)]
     try:
-        T, ext = trimesh.bounds.oriented_bounds(mesh)
+        T, ext = oriented_bounds(mesh)
         Ti = np.linalg.inv(T)
         boxes.append((Ti, np.array([-ext / 2, ext / 2])))
     except Exception as err:  # flat parts
@@ -465,12 +511,10 @@ def _contact_normal(sw: Sweeper) -> np.ndarray | None:
     eigenvector of the normals' scatter with the largest eigenvalue), or None without contact."""
     import open3d as o3d
 
-    from .sweep import _scene
-
     pts = sw.points[sw.contact_mask()]
     if len(pts) < 20 or not len(sw.moving_mesh.faces):
         return None
-    ans = _scene(sw.moving_mesh).compute_closest_points(o3d.core.Tensor(np.asarray(pts, np.float32)))
+    ans = sw.scene(sw.moving_mesh).compute_closest_points(o3d.core.Tensor(np.asarray(pts, np.float32)))
     n = ans["primitive_normals"].numpy().astype(float)
     n = n[np.linalg.norm(n, axis=1) > 0.5]
     if len(n) < 20:
@@ -485,12 +529,11 @@ def _contact_revolution_axis(sw: Sweeper, mesh) -> tuple[np.ndarray, np.ndarray]
     import open3d as o3d
 
     from .joints import fit_revolution_line
-    from .sweep import _scene
 
     pts = sw.points[sw.contact_mask()]
     if len(pts) < 20 or not len(mesh.faces):
         return None
-    ans = _scene(mesh).compute_closest_points(o3d.core.Tensor(np.asarray(pts, np.float32)))
+    ans = sw.scene(mesh).compute_closest_points(o3d.core.Tensor(np.asarray(pts, np.float32)))
     n = ans["primitive_normals"].numpy().astype(float)
     ok = np.linalg.norm(n, axis=1) > 0.5
     if ok.sum() < 20:
@@ -507,12 +550,10 @@ def _normals_meeting_line(sw: Sweeper, mesh, axis: np.ndarray) -> np.ndarray | N
     of revolution about a known direction (a rotating cover on a drum) turns about this line."""
     import open3d as o3d
 
-    from .sweep import _scene
-
     pts = sw.points[sw.contact_mask()]
     if len(pts) < 20 or not len(mesh.faces):
         return None
-    ans = _scene(mesh).compute_closest_points(o3d.core.Tensor(np.asarray(pts, np.float32)))
+    ans = sw.scene(mesh).compute_closest_points(o3d.core.Tensor(np.asarray(pts, np.float32)))
     n = ans["primitive_normals"].numpy().astype(float)
     p = ans["points"].numpy().astype(float)
     ok = np.linalg.norm(n, axis=1) > 0.5
@@ -607,11 +648,11 @@ def _rescue(sw: Sweeper, jtype: str, origin, axis, lower: float, upper: float, r
 
 def _box_centre_lines(mesh) -> list[tuple[np.ndarray, np.ndarray]]:
     """The lines through the centre of a mesh's axis-aligned and oriented boxes along their axes."""
-    import trimesh
+    from .joints import oriented_bounds
 
     out = [(mesh.bounds.mean(axis=0), np.eye(3)[k]) for k in range(3)]
     try:
-        T, _ = trimesh.bounds.oriented_bounds(mesh)
+        T, _ = oriented_bounds(mesh)
         Ti = np.linalg.inv(T)
         out.extend((Ti[:3, 3].copy(), Ti[:3, k].copy()) for k in range(3))
     except Exception as err:  # flat parts

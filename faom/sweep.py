@@ -51,6 +51,15 @@ of a PartNet-Mobility model), "diag" is the diagonal of the whole object's box a
   straight one (kitchen_pot_100015: 0.61 % diag at 0 deg, 0.52 % at 8 deg).
 - **collision limit**: the first state, going out from rest, at which the penetration depth
   passes ``pen_tol``; a limit beyond it is reported so it can be tightened.
+
+What a sweep costs (the figures are those of the definitions above, bit for bit:
+``tests/test_faom_sweep_shortcuts.py``): the vote stops casting at a sample once its answer is
+known (4 even rays of 15 make it outside: the first 4 rays are cast at every sample, the other 11
+only where one of them was odd), a sample beyond the static surface's box (plus 1e-3 diag) is
+outside uncast (each of the six half-spaces holds at least 4 of the rays, which all miss), and the
+exact distances, the dear query, are asked only where they count (the samples inside, for their
+depth; the contact samples, for their drift). A sweeper keeps its sweeps by their arguments:
+refine rates many lines more than once.
 """
 
 from __future__ import annotations
@@ -83,6 +92,26 @@ def _vote_directions(k: int = N_VOTE_RAYS) -> np.ndarray:
 
 
 VOTE_DIRECTIONS = _vote_directions()
+
+
+def _vote_plan(dirs: np.ndarray) -> tuple[int, bool]:
+    """How the vote can stop early without changing its answer: (the number of rays to cast first,
+    whether a point outside the static box may be called outside uncast).
+
+    A point is inside when at least ``need`` of the k rays cross the surface an odd number of times,
+    so ``k - need + 1`` even rays make it outside: where the first that many are all even, the rest
+    cannot change the answer. Outside the static surface's box (a margin beyond it) every ray that
+    points away from the box (along the coordinate the point is beyond) misses the surface, even
+    parity; with at least ``k - need + 1`` such rays in each of the six half-spaces the point is
+    outside whatever the other rays say."""
+    k = len(dirs)
+    need = next(n for n in range(k + 1) if n / k >= INSIDE_VOTE - 1e-9)
+    first = k - need + 1
+    box_ok = all(int((s * dirs[:, i] > 1e-3).sum()) >= first for i in range(3) for s in (1.0, -1.0))
+    return min(first, k), box_ok
+
+
+VOTE_FIRST, VOTE_BOX = _vote_plan(VOTE_DIRECTIONS)
 
 
 def _scene(mesh: trimesh.Trimesh):
@@ -208,6 +237,13 @@ class Sweeper:
         allv = np.concatenate([m.vertices for m in meshes.values() if len(m.vertices)])
         self.diag = float(np.linalg.norm(allv.max(0) - allv.min(0)))
         self.moving_mesh, self.static_mesh = moving_mesh, static_mesh
+        # the static surface's box with a margin (1e-3 diag, far above float32 rounding): outside it
+        # the inside vote's answer is known without casting (:func:`_vote_plan`)
+        if len(static_mesh.faces):
+            margin = 1e-3 * self.diag
+            self._vote_box = (static_mesh.bounds[0] - margin, static_mesh.bounds[1] + margin)
+        else:
+            self._vote_box = None
         rng = np.random.default_rng(seed)
         if len(moving_mesh.faces):
             pts, _ = trimesh.sample.sample_surface(moving_mesh, n_points, seed=rng)
@@ -223,6 +259,19 @@ class Sweeper:
         self.d0_parent = self._dist(self._parent_scene, self.points)
         self.depth0 = self.depth(self.points, self.d0_static)
         self._occ = None
+        self._runs: dict[tuple, SweepResult] = {}  # run()'s results by its arguments (ratings repeat)
+        self._scenes: dict[int, tuple[trimesh.Trimesh, object]] = {}
+
+    def scene(self, mesh: trimesh.Trimesh):
+        """The Open3D raycasting scene of ``mesh`` (the static, parent or moving mesh, or another one),
+        built once per sweeper: refine asks for the child's and the parent's many times."""
+        if mesh is self.static_mesh:
+            return self._static_scene
+        if mesh is self.parent_mesh:
+            return self._parent_scene
+        if id(mesh) not in self._scenes:
+            self._scenes[id(mesh)] = (mesh, _scene(mesh))  # the mesh kept: its id stays its own
+        return self._scenes[id(mesh)][1]
 
     # ------------------------------------------------------------------------ primitives
     @staticmethod
@@ -236,20 +285,46 @@ class Sweeper:
     def inside(self, pts: np.ndarray) -> np.ndarray:
         """Whether each point is inside the static parts' solid (the ray-parity vote of the module
         docstring)."""
+        pts = np.asarray(pts, float)
+        out = np.zeros(len(pts), dtype=bool)
+        if len(pts) == 0 or len(self.static_mesh.faces) == 0:
+            return out
+        # the same answer as casting every ray at every point, cheaper (:func:`_vote_plan`): points
+        # beyond the static box are outside; the first rays' all-even points are outside
+        idx = np.arange(len(pts))
+        if VOTE_BOX:
+            lo, hi = self._vote_box
+            idx = idx[np.all((pts >= lo) & (pts <= hi), axis=1)]
+        if not len(idx):
+            return out
+        odd = np.zeros((len(idx), len(VOTE_DIRECTIONS)), dtype=np.int64)
+        odd[:, :VOTE_FIRST] = self._parity(pts[idx], VOTE_DIRECTIONS[:VOTE_FIRST])
+        maybe = odd[:, :VOTE_FIRST].any(axis=1)
+        if VOTE_FIRST < len(VOTE_DIRECTIONS) and maybe.any():
+            odd[np.ix_(maybe, np.arange(VOTE_FIRST, len(VOTE_DIRECTIONS)))] = self._parity(
+                pts[idx[maybe]], VOTE_DIRECTIONS[VOTE_FIRST:])
+        out[idx] = maybe & (odd.mean(axis=1) >= INSIDE_VOTE - 1e-9)
+        return out
+
+    def _parity(self, pts: np.ndarray, dirs: np.ndarray) -> np.ndarray:
+        """(n, len(dirs)): 1 where the ray from a point along a direction crosses the static surface an
+        odd number of times (Open3D ``count_intersections``), else 0."""
         import open3d as o3d
 
-        pts = np.asarray(pts, float)
-        k = len(VOTE_DIRECTIONS)
-        if len(pts) == 0 or len(self.static_mesh.faces) == 0:
-            return np.zeros(len(pts), dtype=bool)
-        rays = np.concatenate([np.repeat(pts, k, axis=0), np.tile(VOTE_DIRECTIONS, (len(pts), 1))], axis=1)
+        k = len(dirs)
+        rays = np.concatenate([np.repeat(pts, k, axis=0), np.tile(dirs, (len(pts), 1))], axis=1)
         c = self._static_scene.count_intersections(o3d.core.Tensor(rays.astype(np.float32))).numpy()
-        return (c.reshape(len(pts), k) % 2).mean(axis=1) >= INSIDE_VOTE - 1e-9
+        return c.reshape(len(pts), k).astype(np.int64) % 2
 
     def depth(self, pts: np.ndarray, dist: np.ndarray | None = None) -> np.ndarray:
         """Depth of each point inside the static solid (its distance to the static surface; 0 outside)."""
-        d = self._dist(self._static_scene, pts) if dist is None else dist
-        return np.where(self.inside(pts), d, 0.0)
+        pts = np.asarray(pts, float)
+        ins = self.inside(pts)
+        if dist is not None:
+            return np.where(ins, dist, 0.0)
+        out = np.zeros(len(pts))
+        out[ins] = self._dist(self._static_scene, pts[ins])  # the distance only where it counts
+        return out
 
     def contact_mask(self, d0_parent: np.ndarray | None = None) -> np.ndarray:
         """The samples touching the parent at rest (closer than the closest one plus CONTACT_DELTA diag;
@@ -294,7 +369,25 @@ class Sweeper:
     # ------------------------------------------------------------------------ the sweep
     def run(self, origin=None, axis=None, lower=None, upper=None, jtype=None, n_steps: int = 24,
             volume: bool = False, pen_tol: float = PEN_TOL, points: np.ndarray | None = None) -> SweepResult:
-        """Sweep the joint (line and limits from the model unless given) and measure."""
+        """Sweep the joint (line and limits from the model unless given) and measure. The result of a
+        sweep of the sweeper's own samples is kept and given again for the same arguments (refine
+        rates many lines more than once): treat it as read-only."""
+        key = None
+        if points is None:
+            key = (None if origin is None else np.asarray(origin, float).tobytes(),
+                   None if axis is None else np.asarray(axis, float).tobytes(),
+                   lower, upper, jtype, n_steps, volume, pen_tol)
+            if key in self._runs:
+                return self._runs[key]
+        res = self._run(origin, axis, lower, upper, jtype, n_steps, volume, pen_tol, points)
+        if key is not None:
+            if len(self._runs) >= 1024:
+                self._runs.pop(next(iter(self._runs)))
+            self._runs[key] = res
+        return res
+
+    def _run(self, origin, axis, lower, upper, jtype, n_steps: int, volume: bool, pen_tol: float,
+             points: np.ndarray | None) -> SweepResult:
         j = self.joint
         jtype = jtype or j.type
         T_model_joint = self.model.link_poses({n: 0.0 for n in self.model.movable_joints})[j.parent] @ j.T_parent_joint
@@ -324,15 +417,21 @@ class Sweeper:
             for q in qs[1:]:
                 T = motion(jtype, origin, axis, q)
                 cur = P0 @ T[:3, :3].T + T[:3, 3]
-                ds = self._dist(self._static_scene, cur)
-                deeper = self.depth(cur, ds) - dep0
+                # distances only where they count: a sample's depth inside the static solid, and the
+                # contact samples' distance to the parent
+                ins = self.inside(cur)
+                parent_is_static = self._parent_scene is self._static_scene
+                need = ins | contact if off_plane is None and parent_is_static else ins
+                ds = np.zeros(len(cur))
+                ds[need] = self._dist(self._static_scene, cur[need])
+                deeper = np.where(ins, ds, 0.0) - dep0
                 depth = max(0.0, float(deeper.max())) if len(deeper) else 0.0
                 n_deeper = int((deeper > 1e-3 * self.diag).sum())
                 if off_plane is not None:
                     drift = np.maximum(drift, abs(q) * off_plane)
                 else:
-                    dp = ds if self._parent_scene is self._static_scene else self._dist(self._parent_scene, cur)
-                    drift = np.maximum(drift, np.abs(dp[contact] - d0c))
+                    dpc = ds[contact] if parent_is_static else self._dist(self._parent_scene, cur[contact])
+                    drift = np.maximum(drift, np.abs(dpc - d0c))
                 gap = _kept(drift)
                 ge = [_kept(drift[m]) for m in ends]
                 vol = None
