@@ -1,25 +1,32 @@
-"""Benchmark: `faom ui`'s slider redraw on a 100k-face textured scan (a printed figure; target < 100 ms).
+"""Benchmark: `faom ui`'s slider redraw on a 100k-face textured scan, drawn whole and decimated (target < 100 ms).
 
 The model is bench/faom.py's: the real stapler_1 scan subdivided to 100 000 faces, its top
-segmented by the README's polygon, the stapler's hinge. The page (faom.ui.App) is served
-in this process and opened in headless chromium (playwright, Debian's /usr/bin/chromium). A
-slider move sends only the moving parts' transforms (no geometry). It is timed three ways, over N
-moves between the limits:
+segmented by the README's polygon, the stapler's hinge. The page (faom.ui.App) is served in this
+process and opened in headless chromium (playwright, Debian's /usr/bin/chromium). A slider move
+sends only the parts' transforms (no geometry). In one run, one page, every setting is measured in
+turn, in ``--rounds`` interleaved rounds (a change of the machine's load falls on all alike): each
+``--display`` (``full``: every face, textured, the page's "Full mesh"; N: the page's display
+meshes, at most N faces in all, faom.ui_display) in each ``--viewport`` (the browser's window) and
+``--lights``. Per move:
 
 - *server*: the slider's callback (the joint states -> every part's transform -> the messages
   to the page); what a move costs the Python side, whatever the browser;
-- *frame*: from the move (Python's wall clock) to the second animation frame the page begins after
-  it (the page's requestAnimationFrame times on the same wall clock): by then the frame that applied
-  the new pose has been drawn; what the annotator waits for the picture to follow (an upper bound);
-- *frame interval*: the median time between frames while idle (the renderer's cost alone);
-- *round trip* (``--round-trip``): move -> a frame rendered at the new pose and received back
-  (viser's ``get_render``, 640x360 JPEG, an extra offscreen render), the figure of earlier stops.
+- *move -> drawn*: from the move (Python's wall clock) to the end of the first frame the page
+  draws after the move's message reached it, its WebGL commands finished (a 1-pixel
+  ``readPixels`` after the frame waits for them); each move starts from an idle page (no frame
+  drawn for 300 ms). The page's clock (performance.timeOrigin + now) is the same wall clock.
+  This is what the annotator waits for the picture to follow;
+- *frame*: the draw alone (the frame's first ``clear`` -> its commands finished).
 
-Chromium renders with SwiftShader (software WebGL) unless ``--gl`` says otherwise: ``--gl egl``
-tries Mesa's llvmpipe through ANGLE's GL-EGL back end, ``--gl gpu`` leaves chromium its defaults.
+Chromium's WebGL is Mesa's llvmpipe through ANGLE's GL-EGL back end, as in the tests (``--gl``:
+``swiftshader``, or ``gpu``: chromium's defaults, for a machine with a GPU). ``--dpr R`` opens the
+page as ``http://HOST:PORT/?fixedDpr=R`` (viser's client draws R canvas pixels per CSS pixel; a
+list: one page load per ratio and round);
+``--gl-attrs`` forces WebGL context attributes, to see what the client's own choices cost.
 
-    REART_REAL_DATA=../shared/real .venv/bin/python bench/faom_ui.py [--moves 30] [--viewport 1280x720]
-        [--gl swiftshader|egl|gpu] [--round-trip] [--chromium PATH]
+    REART_REAL_DATA=../shared/real .venv/bin/python bench/faom_ui.py [--moves 8] [--rounds 2]
+        [--display full,20000,1000] [--viewport 1280x720,640x360] [--lights page,shadows,off]
+        [--dpr adaptive,0.5] [--gl egl|swiftshader|gpu] [--gl-attrs JSON] [--chromium PATH]
 """
 
 from __future__ import annotations
@@ -49,11 +56,50 @@ def _bench_faom():
 GL_ARGS = {"swiftshader": ["--use-angle=swiftshader", "--enable-unsafe-swiftshader"],
            "egl": ["--use-angle=gl-egl", "--ozone-platform=headless", "--ignore-gpu-blocklist"],
            "gpu": ["--ignore-gpu-blocklist"]}
-#: In the page: the wall-clock time (ms, the same clock as Python's time.time) of every animation frame.
-PAGE_CLOCK = """
-window.__frames = [];
-(function loop() { window.__frames.push(performance.timeOrigin + performance.now()); requestAnimationFrame(loop); })();
+#: In the page, on the wall clock (ms, as Python's time.time() * 1000): when each message from the
+#: server reached the page's main thread (viser's websocket runs in a Worker), and every frame
+#: drawn: [its first clear, its WebGL commands finished (readPixels after the frame's task)].
+PAGE_PROBE = """
+(() => {
+  const now = () => performance.timeOrigin + performance.now();
+  window.__msgs = []; window.__draws = [];
+  const W = window.Worker;
+  window.Worker = function (...a) {
+    const w = new W(...a);
+    w.addEventListener('message', () => window.__msgs.push(now()));
+    return w;
+  };
+  window.Worker.prototype = W.prototype;
+  const getContext = HTMLCanvasElement.prototype.getContext;
+  HTMLCanvasElement.prototype.getContext = function (type, attrs, ...rest) {
+    if (window.__glAttrs && /webgl/.test(type)) attrs = Object.assign({}, attrs || {}, window.__glAttrs);
+    const gl = getContext.call(this, type, attrs, ...rest);
+    if (gl && /webgl/.test(type) && !gl.__probed) {
+      gl.__probed = true;
+      const clear = gl.clear.bind(gl);
+      let start = null;
+      gl.clear = (mask) => {
+        if (start === null) {
+          start = now();
+          setTimeout(() => {   // after the frame's task: wait for its commands, then record
+            gl.readPixels(0, 0, 1, 1, gl.RGBA, gl.UNSIGNED_BYTE, new Uint8Array(4));
+            window.__draws.push([start, now()]);
+            start = null;
+          }, 0);
+        }
+        return clear(mask);
+      };
+    }
+    return gl;
+  };
+})();
 """
+
+
+#: The page's WebGL renderer, as the browser names it.
+RENDERER = """() => { const c = document.createElement('canvas'); const g = c.getContext('webgl2');
+    const e = g && g.getExtension('WEBGL_debug_renderer_info');
+    return e ? g.getParameter(e.UNMASKED_RENDERER_WEBGL) : 'unknown'; }"""
 
 
 def free_port() -> int:
@@ -62,12 +108,48 @@ def free_port() -> int:
         return s.getsockname()[1]
 
 
+def _idle(page, quiet_ms: float = 300.0, timeout_s: float = 60.0) -> None:
+    """Wait until the page has drawn no frame for ``quiet_ms``."""
+    t = time.time()
+    while time.time() - t < timeout_s:
+        last = page.evaluate("window.__draws.length ? window.__draws[window.__draws.length - 1][1] : 0")
+        if time.time() * 1000 - last > quiet_ms:
+            return
+        time.sleep(0.05)
+
+
+def _move(page, slider, q: float) -> tuple[float, float, float]:
+    """One slider move from an idle page: (server ms, move -> drawn ms, frame ms)."""
+    assert abs(slider.value - q) > 1e-9, "a move to where the slider is sends nothing"
+    _idle(page)
+    wall = time.time() * 1000
+    t = time.perf_counter()
+    slider.value = float(q)
+    server = (time.perf_counter() - t) * 1000
+    first = f"(window.__msgs.find(m => m > {wall}) || Infinity)"
+    drawn = f"window.__draws.find(d => d[0] >= {first})"
+    page.wait_for_function(f"!!{drawn}", timeout=120_000)
+    start, end = page.evaluate(drawn)
+    return server, end - wall, end - start
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--moves", type=int, default=30)
-    ap.add_argument("--viewport", default="1280x720", help="browser window WxH (default 1280x720)")
-    ap.add_argument("--gl", choices=sorted(GL_ARGS), default="swiftshader", help="chromium's WebGL back end")
-    ap.add_argument("--round-trip", action="store_true", help="also time viser's get_render after each move")
+    ap.add_argument("--moves", type=int, default=8, help="slider moves timed per setting and round (default 8)")
+    ap.add_argument("--rounds", type=int, default=2,
+                    help="rounds over all the settings, interleaved so that a change of the machine's load "
+                         "falls on every setting alike (default 2)")
+    ap.add_argument("--display", default="full,20000,1000",
+                    help="comma-separated: 'full' or a face budget (default full,20000,1000)")
+    ap.add_argument("--viewport", default="1280x720", help="comma-separated browser windows WxH (default 1280x720)")
+    ap.add_argument("--lights", default="page",
+                    help="comma-separated: page (the page's), shadows (viser's default), off (no default lights)")
+    ap.add_argument("--gl", choices=sorted(GL_ARGS), default="egl", help="chromium's WebGL back end (default egl)")
+    ap.add_argument("--dpr", default="adaptive",
+                    help="comma-separated canvas pixel ratios: adaptive (viser's own) or R (the page opened as "
+                         "?fixedDpr=R, one page load per ratio and round; default adaptive)")
+    ap.add_argument("--gl-attrs", help="WebGL context attributes forced on the page (JSON), e.g. "
+                    "'{\"antialias\": false}': what the page's own choice costs")
     ap.add_argument("--chromium", default="/usr/bin/chromium")
     ap.add_argument("--out", help="work folder (default: a temporary one)")
     args = ap.parse_args()
@@ -76,12 +158,19 @@ def main() -> int:
     if not scan.is_file():
         print(f"no real data at {real} (set REART_REAL_DATA)", file=sys.stderr)
         return 2
+    displays = [None if d.strip() == "full" else int(d) for d in args.display.split(",")]
+    viewports = [tuple(int(x) for x in v.split("x")) for v in args.viewport.split(",")]
+    lights = args.lights.split(",")
+    dprs = [None if x.strip() == "adaptive" else float(x) for x in args.dpr.split(",")]
+    settings = [(v, li, d) for v in viewports for li in lights for d in displays]
     from playwright.sync_api import sync_playwright
 
     from faom.ui import App
     from faom.ui_state import Session
 
     bf = _bench_faom()
+    res: dict = {(r, *k): [] for r in dprs for k in settings}
+    made: dict = {}
     with tempfile.TemporaryDirectory() as tmp:
         work = Path(args.out or tmp)
         obj = bf.model_100k(scan, work / "scan")
@@ -95,59 +184,73 @@ def main() -> int:
         try:
             port = free_port()
             t0 = time.perf_counter()
-            app = App(session, "127.0.0.1", port)
+            app = App(session, "127.0.0.1", port, display_faces=displays[0])
             faces = sum(len(x.faces) for x in session.part_meshes().values())
             print(f"model: {faces} faces in {len(session.part_meshes())} parts; page built in "
                   f"{time.perf_counter() - t0:.2f} s")
             slider = app._sliders["hinge"]
-            W, H = (int(x) for x in args.viewport.split("x"))
             with sync_playwright() as pw:
                 br = pw.chromium.launch(executable_path=args.chromium, headless=True, args=GL_ARGS[args.gl])
-                page = br.new_page(viewport={"width": W, "height": H})
-                page.add_init_script(PAGE_CLOCK)
-                page.goto(f"http://127.0.0.1:{port}/")
-                page.get_by_role("button", name="Check", exact=True).wait_for(timeout=120_000)
-                while not app.server.get_clients():
-                    time.sleep(0.1)
-                client = next(iter(app.server.get_clients().values()))
-                client.get_render(360, 640, timeout=120)  # the meshes are in the page
-                renderer = page.evaluate("""() => { const c = document.createElement('canvas');
-                    const g = c.getContext('webgl2'); const e = g && g.getExtension('WEBGL_debug_renderer_info');
-                    return e ? g.getParameter(e.UNMASKED_RENDERER_WEBGL) : 'unknown'; }""")
-                time.sleep(2.0)
-                idle = np.diff(page.evaluate("window.__frames.slice(-40)"))
-                states = np.linspace(0.0, 0.6, args.moves)
-                server, frame_ms, trip_ms = [], [], []
-                rest = client.get_render(360, 640, timeout=60).astype(float)
-                img = rest
-                for q in states:
-                    wall = time.time() * 1000
-                    t = time.perf_counter()
-                    slider.value = float(q)
-                    server.append(time.perf_counter() - t)
-                    # the second frame begun after the move: the frame that applied the pose has been drawn
-                    after = f"window.__frames.filter(f => f > {wall})"
-                    page.wait_for_function(f"{after}.length >= 2", timeout=120_000)
-                    frame_ms.append(page.evaluate(f"{after}[1] - {wall}"))
-                    if args.round_trip:
-                        img = client.get_render(360, 640, timeout=60)
-                        trip_ms.append((time.perf_counter() - t) * 1000)
-                if not args.round_trip:
-                    img = client.get_render(360, 640, timeout=60)
-                moved = float(np.abs(img.astype(float) - rest).mean())
+                def open_page(dpr):
+                    page = br.new_page(viewport={"width": viewports[0][0], "height": viewports[0][1]})
+                    if args.gl_attrs:
+                        page.add_init_script(f"window.__glAttrs = {args.gl_attrs};")
+                    page.add_init_script(PAGE_PROBE)
+                    page.goto(f"http://127.0.0.1:{port}/" + (f"?fixedDpr={dpr}" if dpr else ""))
+                    page.get_by_role("button", name="Check", exact=True).wait_for(timeout=120_000)
+                    while not app.server.get_clients():
+                        time.sleep(0.1)
+                    _move(page, slider, next(warm))   # the page is up and drawn
+                    time.sleep(2.0)
+                    return page
+
+                warm = iter(np.linspace(0.2, 0.4, args.rounds * len(dprs) * (len(settings) + 1)))
+                renderer = None
+                for rnd in range(args.rounds):
+                    for dpr in dprs:
+                        page = open_page(dpr)
+                        renderer = renderer or page.evaluate(RENDERER)
+                        for key in settings:
+                            (W, H), li, d = key
+                            page.set_viewport_size({"width": W, "height": H})
+                            if li != "page":
+                                app.server.scene.configure_default_lights(li == "shadows",
+                                                                          cast_shadow=li == "shadows")
+                            else:
+                                app._lights()
+                            t = time.perf_counter()
+                            app.display_faces = d
+                            app.full_mesh.value = d is None
+                            app._draw_parts()        # the meshes of this display, sent to the page
+                            made.setdefault(d, (time.perf_counter() - t, app.drawn_faces))
+                            _move(page, slider, next(warm))  # once the new meshes reached the page and were drawn
+                            time.sleep(1.0)
+                            r = [_move(page, slider, q) for q in np.linspace(0.05, 0.6, args.moves)]
+                            res[(dpr, *key)] += r
+                            print(f"  round {rnd + 1}: pixel ratio {dpr or 'adaptive'}, {W}x{H}, lights {li}, "
+                                  f"{'full mesh' if d is None else d}: move -> drawn median "
+                                  f"{np.median(np.array(r)[:, 1]):.0f} ms", flush=True)
+                        page.close()
                 br.close()
         finally:
             session.close()
-    s, f = np.array(server) * 1000, np.array(frame_ms)
-    print(f"slider redraw, {args.moves} moves over [0, 0.6] rad on {faces} faces, chromium {W}x{H}, "
-          f"--gl {args.gl} ({renderer}):")
-    print(f"  server (callback -> part transforms sent): median {np.median(s):.2f} ms, max {s.max():.2f} ms")
-    print(f"  frame (move -> the second frame begun after it): median {np.median(f):.1f} ms, "
-          f"p90 {np.percentile(f, 90):.1f} ms (target < 100 ms)")
-    print(f"  frame interval while idle: median {np.median(idle):.1f} ms ({1000 / np.median(idle):.1f} fps)")
-    if trip_ms:
-        print(f"  round trip (move -> get_render frame received): median {np.median(trip_ms):.0f} ms")
-    print(f"  the last frame differs from the rest frame by {moved:.1f} grey levels on average (the arm moved)")
+    print(f"slider redraw, {args.rounds} x {args.moves} moves over [0.05, 0.6] rad per setting on the {faces}-face "
+          f"model, chromium --gl {args.gl} ({renderer}){', WebGL ' + args.gl_attrs if args.gl_attrs else ''}; "
+          "move -> drawn target < 100 ms:")
+    print("| pixel ratio | window | lights | drawn | faces drawn | server, median | move -> drawn, median (p90) "
+          "| frame, median |")
+    print("|---|---|---|---|---:|---:|---:|---:|")
+    for (dpr, (W, H), li, d), r in res.items():
+        r = np.array(r)
+        print(f"| {dpr or 'adaptive'} | {W}x{H} | {li} | {'full mesh' if d is None else f'decimated to {d}'} | "
+              f"{made[d][1]} | {np.median(r[:, 0]):.2f} ms | {np.median(r[:, 1]):.0f} ms "
+              f"({np.percentile(r[:, 1], 90):.0f}) | {np.median(r[:, 2]):.0f} ms |")
+    for (dpr, (W, H), li, d), r in res.items():
+        full = res.get((dpr, (W, H), li, None))
+        if d is not None and full:
+            ratio = np.median(np.array(full)[:, 1]) / np.median(np.array(r)[:, 1])
+            print(f"pixel ratio {dpr or 'adaptive'}, {W}x{H}, lights {li}: decimated to {d} (made in {made[d][0]:.1f} "
+                  f"s) draws a move {ratio:.1f}x faster than the full mesh")
     return 0
 
 

@@ -234,7 +234,7 @@ def cmd_joint(args) -> int:
     if args.propose:
         from .joints import propose_joint
 
-        spec, notes = propose_joint(p, name, args.type, args.parent, args.child, args.limits)
+        spec, notes = propose_joint(p, name, args.type, args.parent, args.child, args.limits, cache=True)
         for n in notes:
             print("  " + n)
     else:
@@ -353,7 +353,8 @@ def cmd_ui(args) -> int:
               f"{app.s.export_dir}", flush=True)
 
     try:
-        serve(args.model, host=args.host, port=args.port, export_dir=args.export, ready=ready)
+        serve(args.model, host=args.host, port=args.port, export_dir=args.export, ready=ready,
+              display_faces=args.display_faces)
     except KeyboardInterrupt:
         pass
     return 0
@@ -583,6 +584,8 @@ def _add_templates(sub: argparse._SubParsersAction) -> None:
 
 
 def _add_ui(sub: argparse._SubParsersAction) -> None:
+    from .ui_display import DISPLAY_FACES
+
     s = sub.add_parser("ui", help="annotate in the browser (segment, joints, animate, check, refine, export)",
                        description="Serve the project as a local web page (viser): the scan in 3D, segmentation "
                                    "tools, joints with Propose and an axis gizmo, a slider per joint and Play, the "
@@ -593,6 +596,11 @@ def _add_ui(sub: argparse._SubParsersAction) -> None:
     s.add_argument("--host", default="127.0.0.1",
                    help="address to listen on (default 127.0.0.1: this machine only; use SSH port forwarding)")
     s.add_argument("--export", metavar="PKG", help="package folder Export writes (default MODEL/export)")
+    s.add_argument("--display-faces", type=int, default=DISPLAY_FACES, metavar="N",
+                   help=f"faces the page draws, all parts together (default {DISPLAY_FACES}: a browser without a GPU "
+                        "draws a slider move 1.2-3.6x sooner than 100k faces; a small browser window helps as much, "
+                        "see docs/faom.md); larger parts are drawn decimated, every edit uses the full mesh; 0: "
+                        "draw the full mesh (the page's 'Full mesh' box)")
     s.set_defaults(func=cmd_ui)
 
 

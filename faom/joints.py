@@ -19,7 +19,9 @@ All functions work on part meshes in the canonical frame at rest and return line
   child that is a surface of revolution (a cap, a knob, a wheel): the line every surface normal
   meets, fitted in closed form, then checked (:func:`radial_profile`: the outline seen along the
   axis is a circle, the surface lies all around it); a common axis with a symmetric parent.
-- :func:`propose_joint`: the proposal of ``faom joint --propose`` (the CLI and the library share it).
+- :func:`propose_joint`: the proposal of ``faom joint --propose`` (the CLI and the library share it),
+  cached on request in ``MODEL/.cache/propose-KEY.json`` (:func:`propose_key`: the parts' geometry,
+  the rest of the joint tree, the request and the code; any edit that changes one of them misses).
 - :func:`slide_candidates` / :func:`propose_slide`: slide directions along the child's box axes and
   dominant face normals, preferring those parallel to the faces the child touches the parent with
   (a drawer slides along its side walls); the sign makes positive states move the child out,
@@ -28,8 +30,12 @@ All functions work on part meshes in the canonical frame at rest and return line
 
 from __future__ import annotations
 
+import functools
+import hashlib
+import json
 import logging
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 import trimesh
@@ -195,13 +201,54 @@ def _circle3(p: np.ndarray):
     return c, float(np.linalg.norm(p[0] - c))
 
 
+#: Figures of meshes by their content (vertices and faces), so that a mesh loaded again (refine after
+#: propose, check after refine) is not measured again: {(what, content hash): value}, newest last.
+_BY_CONTENT: dict[tuple, object] = {}
+_BY_CONTENT_MAX = 32
+
+
+def _cached(mesh: trimesh.Trimesh, what: str, compute):
+    """``compute(mesh)`` kept in the mesh's cache (cleared by trimesh when the mesh changes) and by the
+    mesh's content; an exception it raised is raised again."""
+    key = f"faom_{what}"
+    if key not in mesh._cache:
+        import hashlib
+
+        h = hashlib.blake2b(digest_size=16)
+        for arr in (mesh.vertices, mesh.faces):
+            arr = np.ascontiguousarray(arr)
+            h.update(str((arr.dtype, arr.shape)).encode())
+            h.update(arr.tobytes())
+        ck = (what, h.hexdigest())
+        if ck not in _BY_CONTENT:
+            try:
+                val = compute(mesh)
+            except Exception as err:  # noqa: BLE001 - kept and raised again to every caller
+                val = err
+            if len(_BY_CONTENT) >= _BY_CONTENT_MAX:
+                _BY_CONTENT.pop(next(iter(_BY_CONTENT)))
+            _BY_CONTENT[ck] = val
+        mesh._cache[key] = _BY_CONTENT[ck]
+    val = mesh._cache[key]
+    if isinstance(val, Exception):
+        raise val
+    return val
+
+
+def oriented_bounds(mesh: trimesh.Trimesh) -> tuple[np.ndarray, np.ndarray]:
+    """``trimesh.bounds.oriented_bounds(mesh)`` (T_box_mesh 4x4, extents), computed once per mesh
+    content; raises as trimesh does (flat parts)."""
+    T, ext = _cached(mesh, "oriented_bounds", trimesh.bounds.oriented_bounds)
+    return T.copy(), ext.copy()
+
+
 def dominant_normals(mesh: trimesh.Trimesh, n: int = 6, min_share: float = 0.03) -> list[tuple[np.ndarray, float]]:
     """Face-normal directions (up to sign) carrying the most area: [(unit normal, area share)];
-    kept in the mesh's cache (cleared by trimesh when the mesh changes): refine asks many times."""
-    key = f"faom_dominant_normals_{n}_{min_share!r}"
-    if key not in mesh._cache:
-        mesh._cache[key] = _dominant_normals(mesh, n, min_share)
-    return [(nrm.copy(), share) for nrm, share in mesh._cache[key]]
+    computed once per mesh content (refine asks many times). The greedy clustering finds them in
+    order, so the first ``n`` of a longer run are the ``n`` asked for."""
+    m = max(n, 6)
+    got = _cached(mesh, f"dominant_normals_{m}_{min_share!r}", lambda x: _dominant_normals(x, m, min_share))
+    return [(nrm.copy(), share) for nrm, share in got[:n]]
 
 
 def _dominant_normals(mesh: trimesh.Trimesh, n: int, min_share: float) -> list[tuple[np.ndarray, float]]:
@@ -223,10 +270,11 @@ def _dominant_normals(mesh: trimesh.Trimesh, n: int, min_share: float) -> list[t
             break
         idx = np.where(remaining)[0]
         # the normal with the most area within 5 deg
-        sample = idx[np.argsort(-areas[idx])[:200]]
-        scores = [(areas[idx][(normals[idx] @ normals[s]) > cos_tol].sum(), s) for s in sample]
+        nrm_i, area_i = normals[idx], areas[idx]
+        sample = idx[np.argsort(-area_i)[:200]]
+        scores = [(area_i[(nrm_i @ normals[s]) > cos_tol].sum(), s) for s in sample]
         score, s = max(scores)
-        members = idx[(normals[idx] @ normals[s]) > cos_tol]
+        members = idx[(nrm_i @ normals[s]) > cos_tol]
         w = areas[members]
         nrm = unit((normals[members] * w[:, None]).sum(axis=0))
         if score / total < min_share:
@@ -291,7 +339,7 @@ def slide_candidates(child: trimesh.Trimesh) -> list[np.ndarray]:
     face normals (duplicates within 3 deg merged)."""
     cands = []
     try:
-        T, _ = trimesh.bounds.oriented_bounds(child)
+        T, _ = oriented_bounds(child)
         R = np.linalg.inv(T)[:3, :3]
         cands.extend(R[:, i] for i in range(3))
     except Exception as err:  # degenerate (flat) parts
@@ -559,8 +607,71 @@ def propose_continuous(child: trimesh.Trimesh, parent: trimesh.Trimesh | None = 
 
 
 # ------------------------------------------------------------------------------ proposals for a project
-def propose_joint(project, name: str, jtype: str, parent: str, child: str, limits=None):
+@functools.lru_cache(maxsize=1)
+def _code_digest() -> bytes:
+    """The source of faom and reart_data (a proposal is what their code makes of the geometry)."""
+    h = hashlib.sha256()
+    for pkg in (Path(__file__).parent, Path(__file__).parents[1] / "reart_data"):
+        for f in sorted(pkg.glob("*.py")):
+            h.update(f.name.encode())
+            h.update(f.read_bytes())
+    return h.digest()
+
+
+def propose_key(project, meshes, name: str, jtype: str, parent: str, child: str, limits=None) -> str:
+    """The proposal cache's key: exactly what :func:`propose_joint` depends on. The geometry of every
+    part (the child, its parent and the other static parts it must clear: vertices and faces), the
+    other joints of the tree (those not named ``name`` and not moving ``child``), the type, parent,
+    child, limits and units asked, and the code. Not the joint's own current line or limits (a
+    proposal ignores them), nor its name, nor the texture."""
+    others = [j.to_dict() for j in project.joints if j.name != name and j.child != child]
+    h = hashlib.sha256(json.dumps({"type": jtype, "parent": parent, "child": child, "units": project.units,
+                                   "limits": None if limits is None else [float(x) for x in limits],
+                                   "parts": list(project.part_names), "joints": others}, sort_keys=True).encode())
+    for n in project.part_names:
+        m = meshes[n]
+        h.update(n.encode())
+        h.update(np.ascontiguousarray(m.vertices, dtype=np.float64).tobytes())
+        h.update(np.ascontiguousarray(m.faces, dtype=np.int64).tobytes())
+    h.update(_code_digest())
+    return h.hexdigest()[:24]
+
+
+def propose_joint(project, name: str, jtype: str, parent: str, child: str, limits=None, cache: bool = False):
+    """:func:`propose_joint_uncached`, read from ``MODEL/.cache/propose-KEY.json`` when ``cache`` and
+    the same proposal was made before (:func:`propose_key`), written there otherwise; a refusal
+    (InputError) is not cached. The CLI's ``joint --propose`` and ``faom ui``'s Propose cache."""
+    from reart_data.io import atomic_write_text
+
+    from .project import JointSpec
+
+    meshes = project.part_meshes()
+    if not cache:
+        return propose_joint_uncached(project, name, jtype, parent, child, limits, meshes)
+    key = propose_key(project, meshes, name, jtype, parent, child, limits)
+    path = Path(project.dir) / ".cache" / f"propose-{key}.json"
+    if path.is_file():
+        try:
+            d = json.loads(path.read_text())
+            spec = JointSpec(name, jtype, parent, child, d["origin"], d["axis"], d["lower"], d["upper"])
+            log.info("%s: proposal of %s read from %s", project.path, name, path)
+            return spec, [*d["notes"], f"(from the proposal cache {path.name}: same parts, joints, request, code)"]
+        except (OSError, ValueError, KeyError, TypeError):
+            log.info("%s: unreadable proposal cache, proposing again", path)
+    spec, notes = propose_joint_uncached(project, name, jtype, parent, child, limits, meshes)
+    d = {"origin": spec.origin.tolist(), "axis": spec.axis.tolist(), "notes": list(notes),
+         "lower": None if spec.lower is None else float(spec.lower),
+         "upper": None if spec.upper is None else float(spec.upper)}
+    try:
+        atomic_write_text(path, json.dumps(d))
+    except OSError as err:
+        log.warning("cannot write the proposal cache %s (%s)", path, err)
+    return spec, notes
+
+
+def propose_joint_uncached(project, name: str, jtype: str, parent: str, child: str, limits=None, meshes=None):
     """A joint of ``project`` from its geometry (``faom joint --propose``): (JointSpec, notes).
+    ``meshes``: the project's part meshes, when the caller has them.
 
     - **revolute**: the hinge line of the contact region (the candidate lines of the contact's
       straight runs, both senses, each refined through the guarded :func:`faom.refine.refine_joint`
@@ -579,7 +690,7 @@ def propose_joint(project, name: str, jtype: str, parent: str, child: str, limit
     from .refine import RefineOptions, refine_joint
     from .sweep import Sweeper
 
-    meshes = project.part_meshes()
+    meshes = project.part_meshes() if meshes is None else meshes
     notes: list[str] = []
     if jtype == "continuous":
         if limits:

@@ -13,7 +13,9 @@ turn on one project.
 The page (world frame = the project's canonical frame, metres):
 
 - **Model**: the scan, textured (tinted per part), orbit / zoom, the canonical axes; frame
-  flip / rotate / re-propose; undo, redo, reload.
+  flip / rotate / re-propose; undo, redo, reload. Drawn through display meshes of at most
+  ``display_faces`` faces (:mod:`faom.ui_display`; *Full mesh* draws every face); every edit and
+  pick uses the full mesh.
 - **Segment**: the part that selected faces go to; named views (``faom views``' cameras); tools:
   *lasso* (drag on the model: a polygon step in the page's view), *rectangle* (drag anywhere),
   *pick* (click a connected piece: a components step), *brush* (drag over the surface: a labels
@@ -38,12 +40,12 @@ import time
 from pathlib import Path
 
 import numpy as np
-import trimesh
 
 from reart_data.errors import InputError
 
 from .project import JointSpec
 from .segment import VIEW_DIRECTIONS
+from .ui_display import DISPLAY_FACES, MODES, DisplayMeshes, display_mesh, face_budgets
 from .ui_state import Session, camera_from_view, screen_to_pixels, simplify_path
 
 log = logging.getLogger(__name__)
@@ -51,7 +53,6 @@ log = logging.getLogger(__name__)
 TOOLS = ("Orbit", "Lasso", "Rectangle", "Pick", "Brush", "Plane", "Box")
 VIEWS = ("front", "back", "left", "right", "top", "iso")
 NEW_JOINT = "(new joint)"
-DISPLAY_TEXTURE = 1024  # longest side of the texture sent to the page (pixels)
 PLAY_SECONDS = 2.0
 
 
@@ -75,36 +76,18 @@ def _frame_with_z(axis: np.ndarray) -> np.ndarray:
     return np.stack([x, np.cross(z, x), z], axis=1)
 
 
-def display_mesh(mesh: trimesh.Trimesh, colour, mode: str) -> trimesh.Trimesh:
-    """The part as the page draws it: the texture tinted by its part colour, or the plain colour."""
-    from PIL import Image
-
-    out = trimesh.Trimesh(mesh.vertices, mesh.faces, process=False)
-    tint = np.asarray(colour, float)
-    vis = mesh.visual
-    image = getattr(getattr(vis, "material", None), "image", None) if vis.kind == "texture" else None
-    if mode != "part colours" and image is not None and vis.uv is not None:
-        if max(image.size) > DISPLAY_TEXTURE:
-            s = DISPLAY_TEXTURE / max(image.size)
-            image = image.resize((max(1, int(image.size[0] * s)), max(1, int(image.size[1] * s))), Image.BILINEAR)
-        glow = [0.0, 0.0, 0.0] if mode == "texture" else (0.3 * tint / 255).tolist()  # shows on dark textures too
-        factor = [255, 255, 255, 255] if mode == "texture" else [*(0.6 * 255 + 0.4 * tint).astype(int), 255]
-        mat = trimesh.visual.material.PBRMaterial(baseColorTexture=image, baseColorFactor=factor,
-                                                  emissiveFactor=glow, metallicFactor=0.0, roughnessFactor=1.0)
-        out.visual = trimesh.visual.TextureVisuals(uv=vis.uv, material=mat)
-    else:
-        out.visual = trimesh.visual.ColorVisuals(out, face_colors=np.tile([*tint.astype(np.uint8), 255],
-                                                                          (len(out.faces), 1)))
-    return out
-
-
 class App:
     """The page of one :class:`Session` (see the module docstring)."""
 
-    def __init__(self, session: Session, host: str = "127.0.0.1", port: int = 8080):
+    def __init__(self, session: Session, host: str = "127.0.0.1", port: int = 8080,
+                 display_faces: int | None = DISPLAY_FACES):
         import viser
 
         self.s = session
+        #: faces drawn, all parts together, unless "Full mesh" is ticked (None: always the full mesh);
+        #: every edit and pick uses the full mesh whatever is drawn (faom.ui_display)
+        self.display_faces = display_faces
+        self._display = DisplayMeshes()
         self.server = viser.ViserServer(host=host, port=port, label=f"faom ui: {session.project.name}",
                                         verbose=False)
         self.server.scene.set_up_direction("+z")
@@ -114,10 +97,12 @@ class App:
         self._q: dict[str, float] = {}
         self._model = None
         self._sliders: dict = {}
+        self._syncing = False    # the scrub and a joint's Articulate slider being set to agree
         self._n_actions = 0
         self._said = 0
         self._new_joint = False   # keep the joint form on "(new joint)" (set by Add part, until a joint is saved)
         self._build_gui()
+        self._lights()
         self._refresh()
         self.server.scene.on_click()(self._on_scene_click)
         self.server.on_client_connect(lambda client: self._set_view(client, "iso", count=False))
@@ -130,9 +115,13 @@ class App:
         self.status = gui.add_markdown("**✔ 0** ready: segment with a tool, then Propose a joint, Play, Check, "
                                        "Refine, Export")
         with gui.add_folder("Model"):
-            self.show = gui.add_dropdown("Show", ("texture + parts", "texture", "part colours"),
-                                         initial_value="texture + parts")
+            self.show = gui.add_dropdown("Show", MODES, initial_value=MODES[0])
             self.show.on_update(lambda _: self._draw_parts())
+            self.full_mesh = gui.add_checkbox("Full mesh", self.display_faces is None,
+                                              hint=f"draw every face (slow without a GPU); otherwise at most "
+                                                   f"{self.display_faces or 0} faces are drawn, the full mesh kept for "
+                                                   "every edit")
+            self.full_mesh.on_update(lambda _: self._draw_parts())
             frame = gui.add_button_group("Frame", ("Flip x", "Turn z 90", "Propose frame"))
             frame.on_click(self._act("frame", lambda e: self.s.edit_frame(
                 flip_x=e.target.value == "Flip x", rotate_z_deg=90.0 if e.target.value == "Turn z 90" else 0.0,
@@ -184,6 +173,11 @@ class App:
             cb = gui.add_button_group("Verify", ("Check", "Refine", "Export"))
             cb.on_click(self._act("verify", self._verify))
             self.report = gui.add_markdown("")
+
+    def _lights(self) -> None:
+        """viser's default lights without their shadow maps: no part casts a shadow, and a browser
+        without a GPU would draw the maps for nothing on every frame."""
+        self.server.scene.configure_default_lights(True, cast_shadow=False)
 
     def _say(self, text: str, error: bool = False) -> None:
         """The page's status line: ``✔ N`` / ``✖ N`` (N counts the messages) then the message."""
@@ -259,24 +253,31 @@ class App:
             h.remove()
         self._nodes = {}
         meshes = self.s.part_meshes()
+        budget = face_budgets({n: len(m.faces) for n, m in meshes.items()},
+                              None if self.full_mesh.value else self.display_faces)
+        self.drawn_faces = 0
         for r in self.s.part_rows():
             if r.name not in meshes:
                 continue
-            h = self.server.scene.add_mesh_trimesh(f"/model/{r.name}", display_mesh(meshes[r.name], r.colour,
-                                                                                    self.show.value),
-                                                   cast_shadow=False, receive_shadow=False)
+            shown = self._display.get(meshes[r.name], r.colour, self.show.value, budget[r.name])
+            self.drawn_faces += len(shown.faces)
+            h = self.server.scene.add_mesh_trimesh(f"/model/{r.name}", shown, cast_shadow=False,
+                                                   receive_shadow=False)
             self._nodes[r.name] = h
         self._bind_drag()
         self._pose()
 
     def _pose(self) -> None:
-        """Place every part at the sliders' states (live articulation: transforms only)."""
+        """Place every part at the sliders' states (live articulation: transforms only), all in one
+        message batch sent at once (not after viser's 1/60 s batching window)."""
         if self._model is None:
             return
-        for n, T in self.s.display_poses(self._model, self._q).items():
-            h = self._nodes.get(n)
-            if h is not None:
-                h.position, h.wxyz = T[:3, 3], _wxyz(T[:3, :3])
+        with self.server.atomic():
+            for n, T in self.s.display_poses(self._model, self._q).items():
+                h = self._nodes.get(n)
+                if h is not None:
+                    h.position, h.wxyz = T[:3, 3], _wxyz(T[:3, :3])
+        self.server.flush()
 
     def _build_sliders(self) -> None:
         for h in self._sliders.values():
@@ -294,11 +295,26 @@ class App:
                 sl = self.server.gui.add_slider(j.name, lo, hi, max((hi - lo) / 500, 1e-4), q)
                 sl.on_update(lambda e, n=j.name: self._slid(n, e.target.value))
                 self._sliders[j.name] = sl
+        self._scrub_to(self.joint_sel.value)
         self._pose()
 
     def _slid(self, joint: str, q: float) -> None:
+        """A joint's Articulate slider moved (by hand or by Play): the scrub follows when it shows that joint."""
+        if self._syncing:
+            return
         self._q[joint] = float(q)
+        self._scrub_to(joint)
         self._pose()
+
+    def _scrub_to(self, joint: str) -> None:
+        """Set the scrub to ``joint``'s state when the joint form shows that joint."""
+        if joint != self.joint_sel.value or joint not in self._q:
+            return
+        self._syncing = True
+        try:
+            self.scrub.value = float(self._q[joint])
+        finally:
+            self._syncing = False
 
     def _play(self) -> None:
         """Sweep every movable joint rest -> upper -> lower -> rest (the paper's animate-to-verify)."""
@@ -480,6 +496,7 @@ class App:
             slot = next((sl for sl in p.template.slots if sl.matches(p.semantics.get(child, ""))), None)
             if slot is not None and slot.joint:
                 self.j_type.value = slot.joint[0]
+        self._scrub_to(name)
         self._draw_axis()
 
     def _limits(self):
@@ -548,10 +565,19 @@ class App:
         self._act("axis", move)(event)
 
     def _scrubbed(self) -> None:
+        """The scrub moved: the joint form's joint goes there, and its Articulate slider with it (held at
+        the slider's end while the scrub is past the joint's limits, which scrubbing is for)."""
         name = self.joint_sel.value
-        if self._model is None or name not in self._sliders:
+        if self._syncing or self._model is None or name not in self._sliders:
             return
-        self._q[name] = float(self.scrub.value)
+        q = float(self.scrub.value)
+        sl = self._sliders[name]
+        self._syncing = True
+        try:
+            sl.value = float(np.clip(q, sl.min, sl.max))
+        finally:
+            self._syncing = False
+        self._q[name] = q
         self._pose()
 
     def _limit_from_scrub(self, event) -> str:
@@ -635,16 +661,19 @@ def _interrupt(signum, frame) -> None:
 
 
 def serve(model_dir: str | Path, host: str = "127.0.0.1", port: int = 8080, export_dir: str | Path | None = None,
-          ready=None) -> None:
-    """Open the project (taking its lock), serve the page until interrupted, release the lock."""
+          ready=None, display_faces: int | None = DISPLAY_FACES) -> None:
+    """Open the project (taking its lock), serve the page until interrupted, release the lock.
+    ``display_faces``: the faces drawn (see :class:`App`; None or 0: the full mesh)."""
     import signal
 
+    if display_faces is not None and display_faces < 0:
+        raise InputError(f"--display-faces must be 0 (draw the full mesh) or a number of faces, got {display_faces}")
     if threading.current_thread() is threading.main_thread():  # SIGTERM ends it like Ctrl-C: the lock goes
         signal.signal(signal.SIGTERM, _interrupt)
     session = Session(model_dir, export_dir=export_dir, lock_info={"port": port})
     app = None
     try:
-        app = App(session, host, port)
+        app = App(session, host, port, display_faces=display_faces or None)
         if session.lock is not None:
             session.lock.update(port=app.server.get_port())
         if ready is not None:

@@ -484,7 +484,7 @@ class Session:
                 raise InputError(f"unknown {role} part {v!r} (parts: {', '.join(self.project.part_names)})")
         if parent == child:
             raise InputError(f"a joint joins two parts; parent and child are both {parent!r}")
-        spec, notes = propose_joint(self.project, name, jtype, parent, child, limits)
+        spec, notes = propose_joint(self.project, name, jtype, parent, child, limits, cache=True)
         return self.set_joint(spec), notes
 
     def remove_joint(self, name: str) -> str:

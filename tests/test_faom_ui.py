@@ -5,7 +5,7 @@
   in yourdfpy and pybullet and compared with the CLI's walkthrough (the same faces, the same hinge).
 - Every other tool on a small scan of three separate blocks, each against geometry computed here:
   rectangle, pick (a connected piece), brush, the plane and box gizmos, the axis gizmo, scrub to a
-  limit.
+  limit (the joint's Articulate slider following the scrub).
 - The page's safety: no path escape, a second writer refused, bad input refused with nothing written.
 
 One chromium serves both page tests. Screenshots of every step go to ``tmp/shots`` (and to
@@ -562,6 +562,10 @@ def test_tools_through_the_page(chromium, tmp_path):
             pg.p.wait_for_timeout(1000)
             pg.shot("8_tools_joint")
             moved_px = np.abs(_png(pg.p.screenshot()) - _png(before)).mean()
+            # the knob's Articulate slider follows the scrub (the two agree on the page); the lid's stays
+            arts = pg.p.locator(f'[role=slider][aria-valuemax="{round(np.pi / 2, 4)}"]')   # joint_lid, joint_knob
+            states = [float(arts.nth(i).get_attribute("aria-valuenow", timeout=5000)) for i in range(arts.count())]
+            assert states == pytest.approx([0.0, 0.3], abs=1e-6), states
             msg = pg.click("Upper = scrub")
             assert "joint joint_knob" in msg, msg
             j2 = Project.load(m).joint("joint_knob")
