@@ -212,8 +212,6 @@ def _cached(mesh: trimesh.Trimesh, what: str, compute):
     mesh's content; an exception it raised is raised again."""
     key = f"faom_{what}"
     if key not in mesh._cache:
-        import hashlib
-
         h = hashlib.blake2b(digest_size=16)
         for arr in (mesh.vertices, mesh.faces):
             arr = np.ascontiguousarray(arr)
