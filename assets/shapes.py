@@ -519,24 +519,25 @@ def _color(rng: np.random.Generator, lo: int = 20, hi: int = 240) -> Color:
 
 def variant_spec(category: str, model_id: str, rng: np.random.Generator) -> ModelSpec:
     """One procedural model of ``category`` with its parameters drawn by ``rng`` in ranges around
-    the catalogue's two seen models of the category (their span widened by about a quarter on each
-    side; ratios to the length where the seen models keep them), colours drawn at random."""
+    the catalogue's two seen models of the category (the length: their span widened by a quarter on
+    each side, which keeps every unseen ``*_03`` length out, tests/test_variants.py; ratios to the
+    length where the seen models keep them), colours drawn at random. Lengths in metres."""
     u = rng.uniform
     if category == "box":
-        L = u(0.10, 0.24)
+        L = u(0.10, 0.22)  # seen 12 and 20 cm
         band = _color(rng) if rng.random() < 0.4 else None
         return box_model(model_id, L, L * u(0.65, 1.0), L * u(0.35, 0.55), wall=u(0.0045, 0.0065),
                          lid_t=u(0.007, 0.011), r=u(0.003, 0.0055), upper_deg=u(95, 115), base_c=_color(rng),
                          lid_c=_color(rng), inside_c=_color(rng), metal_c=_color(rng, 120, 220), band_c=band,
                          latch=bool(rng.random() < 0.3), description=f"box variant, {L * 100:.0f} cm")
     if category == "stapler":
-        L = u(0.115, 0.17)
+        L = u(0.1175, 0.1625)  # seen 12.5 and 15.5 cm
         return stapler_model(model_id, L, wb=L * u(0.235, 0.265), wa=L * u(0.17, 0.2), tb=u(0.007, 0.009),
                              arm_h=L * u(0.18, 0.21), upper_deg=u(60, 80), base_c=_color(rng), arm_c=_color(rng),
                              metal_c=_color(rng, 140, 220), accent_c=_color(rng),
                              description=f"stapler variant, {L * 100:.1f} cm")
     if category == "cutter":
-        s = u(0.82, 1.08)  # relative to cutter_01 (15 cm)
+        s = u(0.125 / 0.15, 0.155 / 0.15)  # relative to cutter_01 (15 cm); seen 13 and 15 cm
         L = 0.15 * s
         return cutter_model(model_id, L, W=0.020 * s * u(0.88, 1.05), H=0.014 * s, blade_h=0.009 * s,
                             travel=0.05 * s * u(0.85, 1.0), body_c=_color(rng), grip_c=_color(rng, 10, 120),
@@ -551,7 +552,7 @@ def variant_spec(category: str, model_id: str, rng: np.random.Generator) -> Mode
                             inside_c=_color(rng), knob_c=_color(rng), knob="bar" if rng.random() < 0.4 else "round",
                             pull=u(0.6, 0.75), description=f"{n}-drawer cabinet variant, {W * 100:.0f} cm")
     if category == "scissors":
-        L = u(0.12, 0.20)
+        L = u(0.12, 0.18)  # seen 13 and 17 cm
         rx = L * u(0.1, 0.115)
         ring = (rx, rx * u(0.67, 0.75))
         ring2 = (ring[0] * u(1.0, 1.2), ring[1] * u(1.0, 1.2)) if rng.random() < 0.5 else None

@@ -165,6 +165,7 @@ class ContactCost:
             if len(side):
                 self._far.append(int(side[np.argmax(np.abs(self.qs[side] - q0))]))
         self.evals = 0
+        self._rot_key, self._rots = None, {}  # _motion's rotations for the last direction
 
     def __call__(self, origin: np.ndarray, axis: np.ndarray, bound: float = np.inf) -> float:
         """The cost of the line. With ``bound`` (a grid search's best so far), where the states
@@ -240,7 +241,7 @@ class ContactCost:
         """``motion("revolute", origin, a, q)``, its rotations kept for the last direction (a grid
         search tries many origins along one direction)."""
         key = a.tobytes()
-        if getattr(self, "_rot_key", None) != key:
+        if self._rot_key != key:
             self._rot_key, self._rots = key, {}
         R = self._rots.get(q)
         if R is None:

@@ -57,6 +57,14 @@ def test_variants_are_deterministic_prefix_stable_and_new(shapes):
         sizes = np.array([np.linalg.norm(_extent(s)) for s in seen])
         for v in b:
             assert 0.6 * sizes.min() < np.linalg.norm(_extent(v)) < 1.6 * sizes.max(), (v.model_id, sizes)
+    # the length within the seen models' span widened by a quarter each side, which keeps the
+    # held-out model's length out (the drawers vary in width and height instead)
+    for cat in ("box", "stapler", "cutter", "scissors"):
+        seen_L = [s.params["L"] for s in catalogue.values() if s.category == cat and not s.model_id.endswith("_03")]
+        span = max(seen_L) - min(seen_L)
+        lo, hi = min(seen_L) - span / 4 - 1e-9, max(seen_L) + span / 4 + 1e-9
+        assert not lo <= catalogue[f"{cat}_03"].params["L"] <= hi
+        assert all(lo <= v.params["L"] <= hi for v in shapes.variants(cat, 20, 1)), cat
     other = shapes.variants("box", 1, 8)[0]
     assert other.params != shapes.variants("box", 1, 7)[0].params    # another seed, other models
     with pytest.raises(ValueError, match="no variants"):
