@@ -1,7 +1,7 @@
 """The ``reartnocs`` command line.
 
 - ``reartnocs train CONFIG [--restart] [--epochs N]``: train (resuming from ``OUT/last.pt``);
-- ``reartnocs eval CKPT DATA... [--out DIR] [--jitter F] [--no-refine] [--limit N] [--models ...]``:
+- ``reartnocs eval CKPT DATA... [--out DIR] [--jitter F] [--no-refine] [--no-rest] [--limit N] [--models ...]``:
   predict every instance (ground-truth boxes), recover poses, print the paper's AP table and
   simple per-part errors; with ``--out``, predictions and ``report.json``;
 - ``reartnocs oracle DATA... [--num-points M]``: the same with the labels in place of the network;
@@ -40,6 +40,10 @@ def _train(args: argparse.Namespace) -> int:
     return 0
 
 
+REST_HELP = ("do not keep upright the objects of the categories that rest upright on the desk in the "
+             "checkpoint's validation labels (docs/reartnocs.md)")
+
+
 def _print_report(report: dict) -> None:
     for folder, entry in report["datasets"].items():
         print(f"== {folder}")
@@ -53,7 +57,8 @@ def _print_report(report: dict) -> None:
 def _eval_options(args: argparse.Namespace) -> dict:
     return {"out": args.out, "jitter": args.jitter, "refine": not args.no_refine, "limit": args.limit,
             "batch_size": args.batch_size, "models": set(args.models) if args.models else None,
-            "exclude": set(args.exclude) if args.exclude else None, "progress": not args.quiet}
+            "exclude": set(args.exclude) if args.exclude else None, "progress": not args.quiet,
+            "rest": not getattr(args, "no_rest", False)}
 
 
 def _eval(args: argparse.Namespace) -> int:
@@ -72,7 +77,7 @@ def _eval(args: argparse.Namespace) -> int:
         raise InputError("--models, --exclude and --jitter are for ground-truth boxes only")
     report = evaluate_detected(args.ckpt, args.detector, args.data, out=args.out, refine=not args.no_refine,
                                limit=args.limit, batch_size=args.batch_size, min_score=args.min_score,
-                               progress=not args.quiet)
+                               progress=not args.quiet, rest=not args.no_rest)
     for entry in report["datasets"].values():
         entry["table"] = "detector, AP at IoU 0.5:\n" + entry["detection"]["table"] + "\n\n" + entry["table"]
     _print_report(report)
@@ -118,6 +123,7 @@ def _add_eval(sub: argparse._SubParsersAction) -> None:
                    help="crop ground-truth boxes, or the boxes of --detector (--limit then counts images)")
     e.add_argument("--detector", default=None, help="a detector checkpoint (OUT/last.pt of `reartnocs train-detector`)")
     e.add_argument("--min-score", type=float, default=0.3, help="detections below this score are not posed")
+    e.add_argument("--no-rest", action="store_true", help=REST_HELP)
     e.set_defaults(func=_eval)
 
 
@@ -189,7 +195,8 @@ def _predict(args: argparse.Namespace) -> int:
     from .detector_pipeline import predict
 
     preds = predict(args.input, args.model, args.detector, args.out, layout=args.layout, intrinsics=args.intrinsics,
-                    pattern=args.pattern, limit=args.limit, min_score=args.min_score, refine=not args.no_refine)
+                    pattern=args.pattern, limit=args.limit, min_score=args.min_score, refine=not args.no_refine,
+                    rest=not args.no_rest)
     for key, insts in preds.items():
         print(f"{key}: " + ", ".join(f"{i['category']} {i['score']:.2f} ({len(i['parts'])} parts)" for i in insts))
     return 0
@@ -211,6 +218,7 @@ def _add_predict(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--limit", type=int, default=0, help="at most this many frames")
     p.add_argument("--min-score", type=float, default=0.3, help="detections below this score are not posed")
     p.add_argument("--no-refine", action="store_true", help="no kinematic refinement")
+    p.add_argument("--no-rest", action="store_true", help=REST_HELP)
     p.set_defaults(func=_predict)
 
 

@@ -12,6 +12,8 @@ point cloud of ``M`` points with per-point labels. Frames and units:
   frame itself (``frame="camera"``), or the gravity-aligned desk frame (``frame="desk"``: z up
   along the labels' ``desk_plane`` normal, x the camera's x axis laid onto the desk, y = z x x),
   so that the network sees every object upright whatever the camera's tilt and roll.
+  ``up`` (3,) float32: the desk's unit normal turned towards the camera (:func:`desk_up`), camera
+  frame, whatever the input frame; zeros when the labels have no ``desk_plane``.
 - ``seg`` (M,) int64: the part label. **0 = background** (desk, other objects, other instances in
   the box, rigid distractors: the labels' ``distractors`` are never training targets, their
   pixels are background points and occluders); **k = 1..K = the part id of the model**, i.e.
@@ -89,6 +91,17 @@ class CropParams:
 INPUT_FRAMES = ("camera", "desk")
 
 
+def desk_up(labels: dict) -> np.ndarray | None:
+    """The unit normal of ``labels["desk_plane"]`` turned towards the camera (up), camera frame;
+    None without a desk plane."""
+    plane = labels.get("desk_plane")
+    if not plane or plane.get("normal") is None:
+        return None
+    z = np.asarray(plane["normal"], float)
+    z = z / np.linalg.norm(z)
+    return -z if z[2] > 0 else z   # the camera looks along +z at the desk: up points back at it
+
+
 def input_rotation(labels: dict, frame: str) -> np.ndarray:
     """``R_in_cam`` (3, 3): camera-frame directions to the network's input frame.
 
@@ -101,13 +114,9 @@ def input_rotation(labels: dict, frame: str) -> np.ndarray:
         return np.eye(3)
     if frame != "desk":
         raise ValueError(f"unknown input frame {frame!r} (one of {', '.join(INPUT_FRAMES)})")
-    plane = labels.get("desk_plane")
-    if not plane or plane.get("normal") is None:
+    z = desk_up(labels)
+    if z is None:
         raise ValueError(f"sample {labels.get('key', '?')}: frame 'desk' needs the labels' desk_plane")
-    z = np.asarray(plane["normal"], float)
-    z = z / np.linalg.norm(z)
-    if z[2] > 0:   # the camera looks along +z at the desk: the up normal points back at it
-        z = -z
     ref = np.array([1.0, 0.0, 0.0]) if abs(z[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
     x = ref - (ref @ z) * z
     x /= np.linalg.norm(x)
@@ -272,12 +281,14 @@ def crop_cloud(sample: Sample, box: Sequence[int], instance_id: int | None, para
     center = xyz.mean(axis=0)
     radius = max(float(np.linalg.norm(xyz - center, axis=1).max()), 1e-6)
     R_in = input_rotation(sample.labels, params.frame)
+    up = desk_up(sample.labels)
     out = {
         "xyz": xyz.astype(np.float32),
         "feat": np.concatenate([(xyz - center) @ R_in.T / radius, rgb], axis=1).astype(np.float32),
         "center": center.astype(np.float32),
         "radius": np.float32(radius),
         "R_in": R_in.astype(np.float32),
+        "up": np.zeros(3, np.float32) if up is None else up.astype(np.float32),
         "pixels": np.stack([U, V], axis=1).astype(np.int32),
         "box": np.asarray([x0, y0, x1, y1], np.int32),
     }
@@ -382,7 +393,7 @@ def count_instances(shards: Iterable[str | Path], max_parts: int | None = None,
     return n
 
 
-TENSOR_KEYS = ("feat", "xyz", "center", "radius", "seg", "nocs", "jtype", "axis", "loc", "part_valid",
+TENSOR_KEYS = ("feat", "xyz", "center", "radius", "up", "seg", "nocs", "jtype", "axis", "loc", "part_valid",
                "part_jtype", "part_axis", "part_pivot", "part_parent", "gt_R", "gt_t", "gt_s", "gt_extents")
 
 

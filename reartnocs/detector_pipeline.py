@@ -19,7 +19,7 @@ from __future__ import annotations
 import json
 import logging
 from collections.abc import Iterator, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import cv2
@@ -43,12 +43,21 @@ class PoseNet:
     mirror: bool
     mirror_categories: set[str] | None
     epoch: int
+    rest_axes: dict = field(default_factory=dict)   # category -> resting axis (train.rest_axes)
 
 
-def load_pose_net(ckpt: str | Path) -> PoseNet:
+def load_pose_net(ckpt: str | Path, rest: bool = True) -> PoseNet:
     """The network of a ``reartnocs train`` checkpoint with the crop parameters it was trained on
-    (no jitter) and its mirror-symmetric categories (as ``reartnocs eval`` takes them)."""
-    from .train import MIRROR_RATE_MIN, load_checkpoint, mirror_rates, model_from_checkpoint, predict_clouds
+    (no jitter), its mirror-symmetric categories and, with ``rest``, its categories' resting axes
+    (as ``reartnocs eval`` takes them)."""
+    from .train import (
+        MIRROR_RATE_MIN,
+        load_checkpoint,
+        mirror_rates,
+        model_from_checkpoint,
+        predict_clouds,
+        rest_axes,
+    )
 
     state = load_checkpoint(ckpt)
     model = model_from_checkpoint(state)
@@ -59,7 +68,7 @@ def load_pose_net(ckpt: str | Path) -> PoseNet:
         if rates is not None:
             cats = {c for c, r in rates.items() if r >= MIRROR_RATE_MIN}
     return PoseNet(lambda clouds: predict_clouds(model, clouds), CropParams(**{**state["crop"], "jitter": 0.0}),
-                   mirror, cats, state["epoch"])
+                   mirror, cats, state["epoch"], rest_axes(state) if rest else {})
 
 
 def match_detections(dets: Sequence[dict], instances: Sequence[dict], iou: float = 0.5) -> list[dict | None]:
@@ -110,7 +119,8 @@ def pose_unlabelled(net: PoseNet, items: Sequence[tuple[Sample, dict, dict]], re
     res = []
     for (_, inst, cloud), p in zip(items, outs, strict=True):
         mirror = net.mirror and (net.mirror_categories is None or inst["category"] in net.mirror_categories)
-        res.append((instance_prediction(inst, cloud, p, refine=refine, score=inst["score"], mirror=mirror), p))
+        res.append((instance_prediction(inst, cloud, p, refine=refine, score=inst["score"], mirror=mirror,
+                                        rest_axis=net.rest_axes.get(inst["category"])), p))
     return res
 
 
@@ -129,7 +139,7 @@ def _flush(acc, net: PoseNet, queues: dict[bool, list[tuple]], refine: bool, bat
 
 def evaluate_detected(ckpt: str | Path, detector: str | Path | LoadedDetector, data: Sequence[str | Path],
                       out: str | Path | None = None, refine: bool = True, limit: int = 0, batch_size: int = 16,
-                      min_score: float = 0.3, progress: bool = True, seed: int = 0) -> dict:
+                      min_score: float = 0.3, progress: bool = True, seed: int = 0, rest: bool = True) -> dict:
     """``reartnocs eval --boxes detected`` (module doc): the report of
     ``train.evaluate_checkpoint`` (``boxes: "detected"``) plus, per dataset, ``detection`` (the
     detector's AP at IoU 0.5 per category on all its detections). ``limit``: images per dataset.
@@ -141,16 +151,18 @@ def evaluate_detected(ckpt: str | Path, detector: str | Path | LoadedDetector, d
 
     from .train import _EvalAccumulator, add_dataset_result
 
-    net = load_pose_net(ckpt)
+    net = load_pose_net(ckpt, rest)
     det = load_detector(detector) if isinstance(detector, str | Path) else detector
     outdir = Path(out) if out else None
     name = str(detector) if isinstance(detector, str | Path) else type(detector).__name__
     report: dict = {"checkpoint": str(ckpt), "detector": name, "boxes": "detected", "min_score": min_score,
                     "epoch": net.epoch, "datasets": {},
-                    "mirror_categories": None if net.mirror_categories is None else sorted(net.mirror_categories)}
+                    "mirror_categories": None if net.mirror_categories is None else sorted(net.mirror_categories),
+                    "rest_axes": {c: a.tolist() for c, a in sorted(net.rest_axes.items())}}
     rng = np.random.default_rng(seed)
     for folder in data:
-        acc = _EvalAccumulator(refine=refine, mirror=net.mirror, mirror_categories=net.mirror_categories)
+        acc = _EvalAccumulator(refine=refine, mirror=net.mirror, mirror_categories=net.mirror_categories,
+                               rest_axes=net.rest_axes)
         all_dets: dict[str, list[dict]] = {}
         queues: dict[bool, list[tuple]] = {True: [], False: []}   # labelled crops, unlabelled ones
         for sample, dets in detect_dataset(det, [folder], limit=limit, progress=progress):
@@ -219,14 +231,14 @@ def input_samples(path: str | Path, layout: str = "reart", intrinsics: str | Non
 
 def predict(path: str | Path, ckpt: str | Path, detector: str | Path, out: str | Path, layout: str = "reart",
             intrinsics: str | None = None, pattern: str | None = None, limit: int = 0, min_score: float = 0.3,
-            refine: bool = True, seed: int = 0) -> dict[str, list[dict]]:
+            refine: bool = True, seed: int = 0, rest: bool = True) -> dict[str, list[dict]]:
     """``reartnocs predict`` (module doc): writes the folder ``out`` (atomically) with
     ``predictions.jsonl`` and ``overlay_KEY.png`` per frame; returns the predictions by key."""
     from reart_data.evaluate import save_predictions
     from reart_data.image_io import save_color
     from reart_data.io import atomic_folder
 
-    net = load_pose_net(ckpt)
+    net = load_pose_net(ckpt, rest)
     det: LoadedDetector = load_detector(detector)
     rng = np.random.default_rng(seed)
     preds: dict[str, list[dict]] = {}

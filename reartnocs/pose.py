@@ -15,7 +15,9 @@ NPCS (every part's NPCS has the orientation of the model frame at rest, so ``u``
 both):
 
 - revolute: both parts agree on the joint axis in the camera, ``R_parent u = R_child u``;
-- prismatic: the parts share a rotation, ``R_parent = R_child``.
+- prismatic: the parts share a rotation, ``R_parent = R_child``;
+- an object resting on the desk (:class:`Rest`): its root part's resting NPCS axis points up,
+  ``R_root a = up``, the desk's normal.
 
 Each constraint residual is multiplied by ``weight`` (unitless, like the data term).
 :func:`refine_checked` drops the constraints that contradict the data (a wrong predicted tree or
@@ -143,6 +145,24 @@ class JointConstraint:
 
 
 @dataclass(eq=False)
+class Rest:
+    """The object rests on the desk: part ``part``'s NPCS direction ``axis`` (3,) (unit) points
+    along ``up`` (3,), the desk's unit normal towards the camera, camera frame."""
+
+    part: int
+    axis: np.ndarray
+    up: np.ndarray
+
+
+def turned_upright(pose: Similarity, fit_nocs: np.ndarray, fit_pts: np.ndarray, rest: Rest) -> Similarity:
+    """``pose`` turned by the smallest rotation that takes ``R rest.axis`` onto ``rest.up``, its
+    translation set again so that the fitted points' centroids still match."""
+    A = Rotation.align_vectors(rest.up[None], (pose.R @ rest.axis)[None])[0].as_matrix()
+    R = A @ pose.R
+    return Similarity(R, fit_pts.mean(0) - pose.s * R @ fit_nocs.mean(0), pose.s)
+
+
+@dataclass(eq=False)
 class PartFit:
     """One part's correspondences (inliers only) and starting pose."""
 
@@ -165,8 +185,10 @@ def constraint_violation(poses: dict[int, Similarity], joints: Sequence[JointCon
 
 
 def refine_kinematic(parts: dict[int, PartFit], joints: Sequence[JointConstraint], weight: float = 10.0,
-                     max_nfev: int = 200) -> dict[int, Similarity]:
-    """All part poses refined together under the joints' constraints (see the module doc).
+                     max_nfev: int = 200, rest: Rest | None = None) -> dict[int, Similarity]:
+    """All part poses refined together under the joints' constraints (see the module doc), and
+    with ``rest`` the resting constraint ``R_part axis = up`` (same ``weight``; that part starts
+    turned upright, :func:`turned_upright`).
 
     Parts without joints are refined alone (a plain least-squares fit). Returns new poses; the
     inputs are not changed.
@@ -175,9 +197,13 @@ def refine_kinematic(parts: dict[int, PartFit], joints: Sequence[JointConstraint
     slot = {k: i for i, k in enumerate(keys)}
     joints = [j for j in joints
               if j.parent in slot and j.child in slot and j.kind in ("revolute", "prismatic")]
-    R0 = [parts[k].pose.R for k in keys]
-    s0 = np.array([parts[k].pose.s for k in keys])
-    x0 = np.concatenate([np.r_[np.zeros(3), parts[k].pose.t, 0.0] for k in keys])
+    start = {k: parts[k].pose for k in keys}
+    if rest is not None and rest.part in slot:   # the resting part starts upright
+        f = parts[rest.part]
+        start[rest.part] = turned_upright(f.pose, f.nocs, f.pts, rest)
+    R0 = [start[k].R for k in keys]
+    s0 = np.array([start[k].s for k in keys])
+    x0 = np.concatenate([np.r_[np.zeros(3), start[k].t, 0.0] for k in keys])
     norm = [1.0 / (max(s0[i], 1e-9) * np.sqrt(max(len(parts[k].nocs), 1))) for i, k in enumerate(keys)]
 
     def unpack(x: np.ndarray) -> list[tuple[np.ndarray, np.ndarray, float]]:
@@ -199,6 +225,8 @@ def refine_kinematic(parts: dict[int, PartFit], joints: Sequence[JointConstraint
                 res.append(weight * (Rp @ j.axis - Rc @ j.axis))
             else:
                 res.append(weight * (Rp - Rc).ravel())
+        if rest is not None and rest.part in slot:
+            res.append(weight * (poses[slot[rest.part]][0] @ rest.axis - rest.up))
         return np.concatenate(res)
 
     sol = least_squares(fun, x0, method="lm", max_nfev=max_nfev, x_scale="jac")
@@ -211,16 +239,22 @@ def rms_residual(fit: PartFit, pose: Similarity) -> float:
 
 
 def refine_checked(parts: dict[int, PartFit], joints: Sequence[JointConstraint], weight: float = 10.0,
-                   tolerance_m: float = 0.002) -> dict[int, Similarity]:
+                   tolerance_m: float = 0.002, rest: Rest | None = None) -> dict[int, Similarity]:
     """:func:`refine_kinematic`, dropping the joints whose child's (or parent's) fit got worse than
     its unconstrained fit by more than twice plus ``tolerance_m`` (RMS, metres): a wrong
-    predicted structure or axis must not drag a well-observed part away from its data."""
+    predicted structure or axis must not drag a well-observed part away from its data. The
+    resting constraint ``rest`` is dropped first when its part gets worse (an object lying on its
+    side)."""
     joints = list(joints)
     free = refine_kinematic(parts, [], weight=weight)
     base = {k: rms_residual(parts[k], free[k]) for k in parts}
-    for _ in range(len(joints) + 1):
-        poses = refine_kinematic(parts, joints, weight=weight) if joints else free
+    for _ in range(len(joints) + 2):
+        poses = refine_kinematic(parts, joints, weight=weight, rest=rest) if joints or rest else free
         bad = {k for k in parts if rms_residual(parts[k], poses[k]) > 2 * base[k] + tolerance_m}
+        if rest is not None and rest.part in bad:   # the resting constraint goes first
+            log.debug("dropping the resting constraint of part %d: it contradicts the data", rest.part)
+            rest = None
+            continue
         drop = [j for j in joints if j.child in bad or j.parent in bad]
         if not drop:
             return poses
@@ -291,7 +325,8 @@ def estimate_parts(xyz: np.ndarray, seg: np.ndarray, nocs: np.ndarray, jtype_pro
                    axis: np.ndarray | None = None, loc: np.ndarray | None = None,
                    parents: dict[int, int] | None = None, min_points: int = 16, refine: bool = True,
                    weight: float = 10.0, rng: np.random.Generator | int | None = 0,
-                   threshold_frac: float = 0.05, mirror: bool = False) -> dict[int, PartEstimate]:
+                   threshold_frac: float = 0.05, mirror: bool = False, up: np.ndarray | None = None,
+                   rest_axis: np.ndarray | None = None) -> dict[int, PartEstimate]:
     """Part poses and joints of one instance from per-point predictions (or labels).
 
     ``xyz`` (M, 3) camera points (metres); ``seg`` (M,) part labels (0 background); ``nocs`` (M, 3)
@@ -307,6 +342,12 @@ def estimate_parts(xyz: np.ndarray, seg: np.ndarray, nocs: np.ndarray, jtype_pro
     and mirrored (:func:`reartnocs.data.mirror_nocs`; axes and votes with it) and the variant with
     the lower truncated residual (:func:`_msac_cost`) over all its parts is kept (a proper rotation
     fits only the true handedness; a flat part fits both, but the true one more closely).
+    ``up`` (3,) the desk's unit normal towards the camera (camera frame) and ``rest_axis`` (3,) the
+    root part's NPCS direction that points up when the object rests on the desk
+    (:func:`reartnocs.train.rest_axes`): the refinement turns the root upright and keeps it so
+    (:class:`Rest`), unless that contradicts its points (:func:`refine_checked`; nothing is turned
+    without ``refine``). The root is the part with the most points among the tree's roots
+    predicted fixed (all roots when none is).
     """
     rng = np.random.default_rng(rng)
     ransac = _ransac_parts(xyz, seg, nocs, min_points, rng, threshold_frac)
@@ -346,8 +387,14 @@ def estimate_parts(xyz: np.ndarray, seg: np.ndarray, nocs: np.ndarray, jtype_pro
         if k in u_nocs and e.parent:
             kind = "revolute" if e.jtype == 2 else "prismatic"
             joints.append(JointConstraint(e.parent, k, kind, u_nocs[k]))
+    rest = None
+    if up is not None and rest_axis is not None and np.linalg.norm(up) > 0.5:
+        roots = [k for k, e in est.items() if e.parent == 0]
+        root = max([k for k in roots if est[k].jtype == 0] or roots, key=lambda k: est[k].points)
+        a = np.asarray(rest_axis, float)
+        rest = Rest(root, mirror_vectors(a) if mirrored else a, np.asarray(up, float))
     if refine and fits:
-        for k, pose in refine_checked(fits, joints, weight=weight).items():
+        for k, pose in refine_checked(fits, joints, weight=weight, rest=rest).items():
             est[k].pose = pose
     for k, e in est.items():
         if k in u_nocs:

@@ -66,6 +66,11 @@ CKPT_FORMAT = "reartnocs/checkpoint/1"
 # A category whose validation instances took the mirrored labels less often than this has learned
 # its handedness (it is not mirror-symmetric): its poses are fitted as predicted, never mirrored.
 MIRROR_RATE_MIN = 0.1
+# A category whose root part rests upright (one NPCS axis within REST_TILT_DEG of the desk normal)
+# in at least REST_SHARE_MIN of its validation instances gets that axis as its resting axis: the
+# poses keep its root upright on the desk (pose.Rest) unless its points contradict it.
+REST_TILT_DEG = 10.0
+REST_SHARE_MIN = 0.9
 LR_SCHEDULES = ("step", "cosine")
 
 
@@ -233,20 +238,59 @@ def _loader(ds: ShardInstances, cfg: Config) -> DataLoader:
                       persistent_workers=False, prefetch_factor=2 if w > 0 else None)
 
 
+class RestTally:
+    """Per category, how the root part of labelled crops stands on the desk: the root's NPCS
+    direction of the desk normal ``gt_R[root]^T up`` per instance (the root: the lowest valid part
+    without a parent part)."""
+
+    def __init__(self) -> None:
+        self.ups: dict[str, list[np.ndarray]] = {}
+
+    def add(self, categories: Sequence[str], up: np.ndarray, gt_R: np.ndarray, parent: np.ndarray,
+            valid: np.ndarray) -> None:
+        """One batch: ``up`` (B, 3) camera frame (zeros: no desk plane), ``gt_R`` (B, K+1, 3, 3),
+        ``parent`` (B, K+1), ``valid`` (B, K+1) as in the crops (:mod:`reartnocs.data`)."""
+        for b, cat in enumerate(categories):
+            roots = np.flatnonzero(np.asarray(valid[b], bool) & (np.asarray(parent[b]) == 0))
+            roots = roots[roots > 0]
+            if len(roots) and np.linalg.norm(up[b]) > 0.5:
+                self.ups.setdefault(cat, []).append(np.asarray(gt_R[b][roots[0]], float).T @ up[b])
+
+    def result(self) -> dict[str, dict]:
+        """Per category ``{"axis": [x, y, z] | None, "share": s, "n": n}``: the signed NPCS axis
+        nearest the up direction most often, the share of instances within
+        :data:`REST_TILT_DEG` of it, and ``axis`` None below :data:`REST_SHARE_MIN`."""
+        out = {}
+        cos = np.cos(np.radians(REST_TILT_DEG))
+        for cat, ups in sorted(self.ups.items()):
+            d = np.asarray(ups)
+            d /= np.linalg.norm(d, axis=1, keepdims=True)
+            axes = np.concatenate([np.eye(3), -np.eye(3)])
+            shares = (d @ axes.T >= cos).mean(0)
+            i = int(np.argmax(shares))
+            out[cat] = {"axis": axes[i].tolist() if shares[i] >= REST_SHARE_MIN else None,
+                        "share": round(float(shares[i]), 4), "n": len(d)}
+        return out
+
+
 @torch.no_grad()
 def validation_loss(model: ReArtNOCS, cfg: Config, device: torch.device, max_batches: int = 50) -> dict:
     """Mean loss terms over (at most ``max_batches`` batches of) ``data.val``, no jitter; with
     ``model.mirror_nocs`` also ``mirror_rate``: per category, the share of instances whose
-    mirrored labels were nearer the prediction (:data:`MIRROR_RATE_MIN`)."""
+    mirrored labels were nearer the prediction (:data:`MIRROR_RATE_MIN`); and ``rest``: how the
+    categories rest on the desk (:class:`RestTally`, from the labels)."""
     ds = ShardInstances(dataset_shards(cfg.data.val), cfg.crop(jitter=0.0), seed=cfg.train.seed,
                         shuffle=False)
     model.eval()
     sums: dict[str, float] = {}
     flips: dict[str, list[int]] = {}
+    rest = RestTally()
     n = 0
     for i, batch in enumerate(DataLoader(ds, batch_size=cfg.train.batch_size, num_workers=0)):
         if i >= max_batches:
             break
+        rest.add(batch["category"], batch["up"].numpy(), batch["gt_R"].numpy(), batch["part_parent"].numpy(),
+                 batch["part_valid"].numpy())
         batch = _batch_to(batch, device)
         info: dict = {}
         total, terms = reart_loss(model(batch["feat"]), batch, tuple(cfg.train.weights), cfg.model.mirror_nocs,
@@ -261,6 +305,7 @@ def validation_loss(model: ReArtNOCS, cfg: Config, device: torch.device, max_bat
     out: dict = {k: v / max(n, 1) for k, v in sums.items()}
     if cfg.model.mirror_nocs:
         out["mirror_rate"] = {c: round(float(np.mean(f)), 4) for c, f in sorted(flips.items())}
+    out["rest"] = rest.result()
     return out
 
 
@@ -360,15 +405,19 @@ def predict_clouds(model: ReArtNOCS, clouds: Sequence[dict]) -> list[dict[str, n
 
 
 def instance_prediction(inst: dict, cloud: dict, pred: dict, refine: bool = True, score: float = 1.0,
-                        rng: np.random.Generator | int | None = 0, mirror: bool = False) -> dict:
+                        rng: np.random.Generator | int | None = 0, mirror: bool = False,
+                        rest_axis: np.ndarray | None = None) -> dict:
     """One instance in the prediction format of ``reart_data.evaluate`` (poses in the camera frame,
     metres): parts with ``part_id``, ``nocs_pose``, ``nocs_extents`` (from the NOCS of the
     part's points), ``score`` (instance score x inlier share x mean class confidence); joints with
     ``child``, ``type``, ``axis``, ``origin``. ``mirror``: the network's NOCS is handedness-free
-    (``model.mirror_nocs``)."""
+    (``model.mirror_nocs``). ``rest_axis``: the category's resting axis (:func:`rest_axes`); the
+    root is kept upright on the crop's desk (``cloud["up"]``)."""
+    up = cloud.get("up")
     est = estimate_parts(cloud["xyz"].astype(float), pred["seg"], pred["nocs"].astype(float),
                          pred["jtype_prob"], pred["axis"].astype(float), pred["loc"].astype(float),
-                         refine=refine, rng=rng, mirror=mirror)
+                         refine=refine, rng=rng, mirror=mirror,
+                         up=None if up is None else np.asarray(up, float), rest_axis=rest_axis)
     parts, joints = [], []
     for k, e in sorted(est.items()):
         m = pred["seg"] == k
@@ -395,6 +444,7 @@ class _EvalAccumulator:
     refine: bool = True
     mirror: bool = False
     mirror_categories: set[str] | None = None   # None: every category may be mirrored
+    rest_axes: dict = field(default_factory=dict)   # category -> resting axis (rest_axes)
     preds: dict = field(default_factory=dict)
     rows: list = field(default_factory=list)
     seg_ok: int = 0
@@ -418,7 +468,8 @@ class _EvalAccumulator:
                 self.nocs_err.extend(min(errs, key=np.mean).tolist())
             mirror = self.mirror and (self.mirror_categories is None or inst.get("category") in self.mirror_categories)
             pi = instance_prediction(inst, cloud, p, refine=self.refine, score=float(inst.get("score", 1.0)),
-                                     mirror=mirror)   # a detection's score; labels have none
+                                     mirror=mirror,   # a detection's score; labels have none
+                                     rest_axis=self.rest_axes.get(inst.get("category")))
             self.preds.setdefault(sample.key, []).append(pi)
             by_id = {q["part_id"]: q for q in pi["parts"]}
             jt = {j["child"]: j for j in pi["joints"]}
@@ -462,6 +513,30 @@ def mirror_rates(state: dict, model: ReArtNOCS) -> dict[str, float] | None:
     return val.get("mirror_rate")
 
 
+def rest_axes(state: dict) -> dict[str, np.ndarray]:
+    """Per category resting upright (:class:`RestTally`), its root's NPCS resting axis: from the
+    last epoch's validation in the checkpoint's history, or measured now on the labels of its
+    config's ``data.val`` when that is at hand; empty when neither is (no category is kept upright)."""
+    rest = next((row["val"]["rest"] for row in reversed(state.get("history", []))
+                 if row.get("val", {}).get("rest")), None)
+    if rest is None:
+        cfg = _build(Config, state["config"], "", Path("checkpoint config"))
+        if not cfg.data.val or not all(Path(p).exists() for p in cfg.data.val):
+            log.warning("the checkpoint has no resting axes and its validation data is not at hand: "
+                        "no category is kept upright")
+            return {}
+        tally = RestTally()
+        ds = ShardInstances(dataset_shards(cfg.data.val), CropParams(**state["crop"]), seed=cfg.train.seed,
+                            shuffle=False)
+        n = cfg.train.val_batches * cfg.train.batch_size
+        for i, c in enumerate(ds):
+            if i >= n:
+                break
+            tally.add([c["category"]], *(np.asarray(c[k])[None] for k in ("up", "gt_R", "part_parent", "part_valid")))
+        rest = tally.result()
+    return {c: np.asarray(r["axis"], float) for c, r in rest.items() if r["axis"] is not None}
+
+
 def oracle_outputs(clouds: Sequence[dict]) -> list[dict[str, np.ndarray]]:
     """The labels of labelled clouds in the form of :func:`predict_clouds` (segmentation, NOCS,
     joint type, axis and votes as given, confidence 1): the oracle that bounds what poses from
@@ -474,17 +549,19 @@ def oracle_outputs(clouds: Sequence[dict]) -> list[dict[str, np.ndarray]]:
 def evaluate_checkpoint(ckpt: str | Path | None, data: Sequence[str | Path], out: str | Path | None = None,
                         jitter: float = 0.0, refine: bool = True, limit: int = 0, batch_size: int = 16,
                         models: set[str] | None = None, exclude: set[str] | None = None,
-                        progress: bool = True, seed: int = 0, crop: CropParams | None = None) -> dict:
+                        progress: bool = True, seed: int = 0, crop: CropParams | None = None,
+                        rest: bool = True) -> dict:
     """Predict every labelled instance of ``data`` (ground-truth boxes, jittered by ``jitter``),
     recover part poses, and score them: simple per-part errors here (median rotation error in
     degrees, translation error of the part centre in cm, accuracy at 5 deg 5 cm / 10 deg 10 cm,
     segmentation accuracy, NOCS error in NPCS units) and the paper's AP table from
     ``reart_data.evaluate`` per dataset folder. With ``out``, writes ``predictions_NAME.jsonl`` per
     dataset and ``report.json`` there. ``ckpt`` None: the oracle (:func:`oracle_outputs`) on crops
-    made with ``crop`` (default :class:`CropParams`)."""
+    made with ``crop`` (default :class:`CropParams`), never kept upright. ``rest``: keep the roots
+    of the categories that rest upright upright (:func:`rest_axes`)."""
     from tqdm import tqdm
 
-    mirror_cats = None
+    mirror_cats, axes = None, {}
     if ckpt is None:
         predict, mirror, epoch = oracle_outputs, False, None
         crop = dataclasses.replace(crop or CropParams(), jitter=jitter)
@@ -500,11 +577,13 @@ def evaluate_checkpoint(ckpt: str | Path | None, data: Sequence[str | Path], out
                 mirror_cats = {c for c, r in rates.items() if r >= MIRROR_RATE_MIN}
                 log.info("mirror-symmetric categories (share of mirrored validation instances): %s",
                          ", ".join(f"{c} {r:.2f}" for c, r in sorted(rates.items())))
+        axes = rest_axes(state) if rest else {}
     outdir = Path(out) if out else None
     report: dict = {"checkpoint": "oracle" if ckpt is None else str(ckpt), "epoch": epoch, "datasets": {},
-                    "mirror_categories": None if mirror_cats is None else sorted(mirror_cats)}
+                    "mirror_categories": None if mirror_cats is None else sorted(mirror_cats),
+                    "rest_axes": {c: a.tolist() for c, a in sorted(axes.items())}}
     for folder in data:
-        acc = _EvalAccumulator(refine=refine, mirror=mirror, mirror_categories=mirror_cats)
+        acc = _EvalAccumulator(refine=refine, mirror=mirror, mirror_categories=mirror_cats, rest_axes=axes)
         batch: list[tuple] = []
         it = tqdm(eval_instances([folder], crop, seed=seed, models=models, exclude=exclude),
                   desc=f"eval {Path(folder).name}", unit="inst", disable=not progress)

@@ -380,6 +380,64 @@ def test_kinematic_refinement_improves_a_perturbed_start(toy):
     assert np.mean(viol_kin) < 0.1 * np.mean(viol_start)
 
 
+def test_rest_tally_finds_the_axis_the_models_stand_on(toy):
+    """The toy models stand on the desk (z up, any yaw): every category's resting axis is NPCS +z
+    in every crop; a category upright in only half its crops gets none."""
+    from scipy.spatial.transform import Rotation
+
+    from reartnocs.train import RestTally
+
+    tally = RestTally()
+    n = 0
+    for _, inst, c in eval_instances([toy], CropParams()):
+        tally.add([inst["category"]], *(np.asarray(c[k])[None] for k in ("up", "gt_R", "part_parent", "part_valid")))
+        tilted = Rotation.from_rotvec([np.radians(30) * (n % 2), 0, 0]).as_matrix()
+        tally.add(["leaning"], c["up"][None], (c["gt_R"] @ tilted)[None], c["part_parent"][None],
+                  c["part_valid"][None])
+        n += 1
+    res = tally.result()
+    assert n >= 10 and res["leaning"]["axis"] is None and res["leaning"]["share"] == pytest.approx(0.5, abs=0.1)
+    for cat, r in res.items():
+        if cat != "leaning":
+            assert r["axis"] == [0.0, 0.0, 1.0] and r["share"] == 1.0, (cat, r)
+
+
+def test_resting_root_is_kept_upright_against_tilted_nocs(toy):
+    """Ground-truth labels with the NOCS turned 8 deg about the NPCS x axis, plus noise (2 % of the
+    part's size): a network unsure of the tilt; no joints, so the resting constraint acts alone.
+    Each root part (which stands upright) is tilted by about the 8 deg without the resting
+    constraint and by under 0.5 deg with it; a wrong resting axis (x: the object would lie on its
+    side) contradicts the points, is dropped, and gives the poses without it."""
+    from scipy.spatial.transform import Rotation
+
+    tilt = Rotation.from_rotvec([np.radians(8.0), 0, 0]).as_matrix()
+    rng = np.random.default_rng(3)
+
+    def tilt_deg(pose: Similarity, up: np.ndarray) -> float:   # NPCS z from the desk normal
+        return float(np.degrees(np.arccos(np.clip((pose.R.T @ up)[2], -1, 1))))
+
+    free_t, rest_t = [], []
+    for _, inst, c in eval_instances([toy], CropParams(num_points=2048)):
+        parents = {k: 0 for k in range(1, len(c["part_valid"]))}
+        root = next(k for k in range(1, len(c["part_valid"])) if c["part_valid"][k] and not c["part_parent"][k])
+        if (c["seg"] == root).sum() < 100:
+            continue
+        assert tilt_deg(gt_pose(c, root), c["up"]) < 0.1   # the toy models stand upright
+        nocs = (c["nocs"] - 0.5) @ tilt.T + 0.5 + rng.normal(0, 0.02, c["nocs"].shape)
+        nocs = np.where(c["seg"][:, None] > 0, nocs, 0.0)
+        args = (c["xyz"].astype(float), c["seg"], nocs, np.eye(3)[c["jtype"]], c["axis"].astype(float),
+                c["loc"].astype(float))
+        free = estimate_parts(*args, parents=parents)
+        rest = estimate_parts(*args, parents=parents, up=c["up"].astype(float), rest_axis=np.array([0.0, 0, 1]))
+        side = estimate_parts(*args, parents=parents, up=c["up"].astype(float), rest_axis=np.array([1.0, 0, 0]))
+        assert np.allclose(side[root].pose.R, free[root].pose.R, atol=1e-9), inst["model_id"]
+        free_t.append(tilt_deg(free[root].pose, c["up"]))
+        rest_t.append(tilt_deg(rest[root].pose, c["up"]))
+    log.info("root tilt deg with the NOCS tilted 8 deg: free %s, resting %s", np.round(free_t, 2), np.round(rest_t, 2))
+    assert len(rest_t) >= 8
+    assert min(free_t) > 5.0 and max(rest_t) < 0.5
+
+
 def test_oracle_predictions_score_every_found_part_in_reart_data_evaluate(toy, tmp_path):
     """Labels in place of the network's outputs (``reartnocs oracle``), through the whole inference
     path (RANSAC, guessed kinematic tree, checked refinement, prediction format) into
