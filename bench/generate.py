@@ -60,9 +60,9 @@ def main() -> None:
     cfg = load_config(config(args, tmp))
     per_image_wall = {}
     for w in [int(x) for x in args.workers.split(",")]:
-        t, cpu = time.perf_counter(), cpu_seconds()
+        t, cpu, own = time.perf_counter(), cpu_seconds(), cpu_seconds(children=False)
         s = generate(cfg, tmp / f"w{w}", workers=w, progress=False)
-        dt, cpu = time.perf_counter() - t, cpu_seconds() - cpu
+        dt, cpu, own = time.perf_counter() - t, cpu_seconds() - cpu, cpu_seconds(children=False) - own
         per_image_wall[w] = dt / args.images
         per = {k: 1e3 * v / args.images for k, v in s.times.items()}
         stages = ", ".join(f"{k} {v:.0f}" for k, v in per.items())
@@ -73,7 +73,9 @@ def main() -> None:
               f"{sum(per.values()) / max(per['render'], 1e-9):.1f}x; shards {shard_kb:.0f} kB/image")
         # CPU time is what a busy (shared) machine distorts least; 2 idle cores make at most
         # 2 / (CPU s per image) images per second.
-        print(f"  CPU (all processes, start-up included) {1e3 * cpu / args.images:.0f} ms/image: "
+        kids = max(cpu - own, 0.0)
+        print(f"  CPU (all processes, start-up included) {1e3 * cpu / args.images:.0f} ms/image "
+              f"(this process {1e3 * own / args.images:.0f}, worker processes {1e3 * kids / args.images:.0f}): "
               f"2 idle cores kept busy would make {2 / (cpu / args.images):.1f} images/s")
     # 1 worker runs in this process; more run in child processes.
     self_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
@@ -84,10 +86,10 @@ def main() -> None:
     shutil.rmtree(tmp, ignore_errors=True)
 
 
-def cpu_seconds() -> float:
-    """User + system CPU seconds of this process and its finished children."""
+def cpu_seconds(children: bool = True) -> float:
+    """User + system CPU seconds of this process and (``children``) its finished children."""
     me, kids = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
-    return me.ru_utime + me.ru_stime + kids.ru_utime + kids.ru_stime
+    return me.ru_utime + me.ru_stime + (kids.ru_utime + kids.ru_stime if children else 0.0)
 
 
 def pipeline_scenes(cfg, n: int) -> list[dict]:

@@ -2,8 +2,10 @@
 
 Scenes of 6 objects x 3 parts, ~50k and ~300k triangles, textured and vertex-coloured parts.
 Each back end renders the same scene in the same process; the ratio of the default (gl) to the
-pyrender reference (three passes) is printed. Run: ``make bench`` or
-``.venv/bin/python bench/render.py [--platforms egl,osmesa] [--frames 20]``.
+pyrender reference (three passes) is printed. For gl also what generation draws per image: the
+render with every part's amodal silhouette (``render_with_silhouettes``, or ``render`` then
+``silhouettes`` where the renderer has no such method) and a 256 x 256 shadow map. Run: ``make
+bench`` or ``.venv/bin/python bench/render.py [--platforms egl,osmesa] [--frames 20]``.
 """
 
 from __future__ import annotations
@@ -52,8 +54,38 @@ def make_scene(target_faces: int):
     return Intrinsics(615.0, 615.0, 319.5, 239.5, 640, 480), items, faces
 
 
+def _timed(fn, frames: int) -> float:
+    """Median seconds of ``fn()`` after two warm-up calls (uploads, shader compiles)."""
+    for _ in range(2):
+        fn()
+    times = []
+    for _ in range(frames):
+        t = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t)
+    return float(np.median(times))
+
+
+def _time_backend(K, backend: str, items, lights, frames: int) -> dict:
+    from reart_data.render import Renderer
+    from samert.composite import light_view
+
+    r = Renderer(K, backend=backend)
+    row = {backend: _timed(lambda: r.render(items, lights=lights), frames)}
+    if backend == "gl":
+        groups = [[it] for it in items]  # one part each
+        if hasattr(r, "render_with_silhouettes"):
+            row["gl_sil"] = _timed(lambda: r.render_with_silhouettes(items, groups, lights=lights), frames)
+        else:
+            row["gl_sil"] = _timed(lambda: (r.render(items, lights=lights), r.silhouettes(groups)), frames)
+        T_view_cam = light_view(np.array([0.3, 0.6, 1.0]), np.array([0.0, 0.0, 1.2]), 0.6)
+        row["gl_shadow"] = _timed(lambda: r.render_view_depth(items, T_view_cam, 0.6, 256, 0.0, 2.4), frames)
+    r.close()
+    return row
+
+
 def run_child(frames: int) -> dict:
-    from reart_data.render import Light, Renderer
+    from reart_data.render import Light
     from reart_data.render.context import PLATFORM
 
     lights = (Light((0.3, 0.6, 1.0), (1.0, 0.95, 0.9), 0.7), Light((-0.5, 0.2, 1.0), (0.6, 0.7, 1.0), 0.4))
@@ -62,16 +94,7 @@ def run_child(frames: int) -> dict:
         K, items, faces = make_scene(target)
         row = {"faces": faces}
         for backend in ("gl", "pyrender"):
-            r = Renderer(K, backend=backend)
-            for _ in range(2):  # warm-up: uploads, shader compiles
-                r.render(items, lights=lights)
-            times = []
-            for _ in range(frames):
-                t = time.perf_counter()
-                r.render(items, lights=lights)
-                times.append(time.perf_counter() - t)
-            r.close()
-            row[backend] = float(np.median(times))
+            row |= _time_backend(K, backend, items, lights, frames)
         results["scenes"].append(row)
     return results
 
@@ -86,7 +109,7 @@ def main() -> None:
         print(json.dumps(run_child(args.frames)))
         return
     print(f"{'platform':8} {'triangles':>9} {'gl ms':>8} {'gl fps':>7} {'pyrender ms':>11} "
-          f"{'pyr fps':>8} {'gl/pyrender':>11}")
+          f"{'pyr fps':>8} {'gl/pyrender':>11} {'gl+amodal ms':>12} {'shadow ms':>9}")
     for platform in args.platforms.split(","):
         env = {**os.environ, "REART_GL_PLATFORM": platform}
         out = subprocess.run([sys.executable, __file__, "--child", "--frames", str(args.frames)], env=env,
@@ -98,7 +121,7 @@ def main() -> None:
         for row in res["scenes"]:
             gl, pr = row["gl"], row["pyrender"]
             print(f"{res['platform']:8} {row['faces']:>9} {gl * 1e3:8.1f} {1 / gl:7.1f} {pr * 1e3:11.1f} "
-                  f"{1 / pr:8.1f} {pr / gl:10.2f}x")
+                  f"{1 / pr:8.1f} {pr / gl:10.2f}x {row['gl_sil'] * 1e3:12.1f} {row['gl_shadow'] * 1e3:9.1f}")
 
 
 if __name__ == "__main__":

@@ -212,16 +212,18 @@ def encode_depth_png(depth_m: np.ndarray, scale: float = 0.001, where: str | Pat
         raise InputError(f"depth must be (H, W) float metres, got {depth_m.shape} {depth_m.dtype}", path)
     if not (np.isfinite(scale) and scale > 0):
         raise InputError(f"depth scale must be a positive number of metres per unit, got {scale}", path)
-    d = depth_m.astype(np.float64)
-    valid = np.isfinite(depth_m) & (depth_m > 0)  # on the input dtype: the same truth, fewer bytes read
-    units = np.zeros(d.shape, dtype=np.float64)  # whole-array ops with where=: no gathers, no scatters
-    np.divide(d, scale, out=units, where=valid)
+    valid = np.isfinite(depth_m)  # on the input dtype: the same truth, fewer bytes read
+    with np.errstate(invalid="ignore"):
+        valid &= depth_m > 0
+    units = np.divide(depth_m, scale, dtype=np.float64)  # in float64, whatever the input dtype
     np.rint(units, out=units)
-    if units.size and units.max() > _MAX_U16:
-        raise InputError(f"depth {np.nanmax(d[valid]):.3f} m exceeds the uint16 range of this scale "
+    if units.size and units.max(where=valid, initial=0.0) > _MAX_U16:
+        raise InputError(f"depth {np.nanmax(depth_m[valid]):.3f} m exceeds the uint16 range of this scale "
                          f"({_MAX_U16 * scale:.3f} m at {scale} m per unit)", path)
-    np.maximum(units, 1.0, out=units, where=valid)
-    return encode_png(units.astype(np.uint16), PNG_LEVEL_IMAGE, path)
+    np.maximum(units, 1.0, out=units)
+    stored = np.zeros(units.shape, np.uint16)  # 0: no reading
+    np.copyto(stored, units, casting="unsafe", where=valid)  # whole-array ops with where=: no gathers
+    return encode_png(stored, PNG_LEVEL_IMAGE, path)
 
 
 def load_label_png(path: str | Path) -> np.ndarray:

@@ -324,17 +324,18 @@ def analyse_frame(frame: RGBDFrame, params: DeskParams | None = None, hint_pixel
 
 
 def analyse_record(lib: BackgroundLibrary, rec: BackgroundRecord, params: DeskParams | None = None,
-                   force: bool = False) -> Analysis:
+                   force: bool = False, frame: RGBDFrame | None = None) -> Analysis:
     """The cached analysis of a library frame, computed and cached (atomically) if missing.
 
     ``params`` are the job's (or the command's) desk parameters; the frame's own overrides
-    (``rec.params``) go on top, and the hint pixel stored with the frame is used."""
+    (``rec.params``) go on top, and the hint pixel stored with the frame is used. ``frame``: the
+    record's frame if the caller has loaded it (``lib.load(rec)``), else it is loaded here."""
     try:
         params = rec.desk_params(params)
     except InputError as e:
         return Analysis(rec.id, "", None, f"bad desk parameters in the library: {e.what}", 0.0)
     try:
-        frame = lib.load(rec)
+        frame = lib.load(rec) if frame is None else frame
     except InputError as e:
         return Analysis(rec.id, "", None, f"cannot load the frame: {e}", 0.0)
     key = analysis_key(frame, params, rec.hint_pixel)
@@ -392,9 +393,11 @@ def set_overrides(lib: BackgroundLibrary, id_: str, *, hint: list[float] | None 
     return rec
 
 
-def load_desk(lib: BackgroundLibrary, id_: str, params: DeskParams | None = None) -> Desk:
-    """The desk of a library frame (from the cache, analysing if needed); NoDeskError if it has none."""
-    res = analyse_record(lib, lib.record(id_), params)
+def load_desk(lib: BackgroundLibrary, id_: str, params: DeskParams | None = None,
+              frame: RGBDFrame | None = None) -> Desk:
+    """The desk of a library frame (from the cache, analysing if needed); NoDeskError if it has none.
+    ``frame``: the frame ``lib.load(id_)`` if the caller has it (not loaded again)."""
+    res = analyse_record(lib, lib.record(id_), params, frame=frame)
     if res.desk is None:
         raise NoDeskError(f"no usable desk: {res.reason}", id_)
     return res.desk

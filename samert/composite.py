@@ -76,13 +76,14 @@ def blend_colour(rgb_obj: np.ndarray, rgb_bg: np.ndarray, visible: np.ndarray, s
     m = int(np.ceil(4.0 * sigma_px)) + 2
     box = np.s_[max(rows[0] - m, 0):min(rows[-1] + 1 + m, H), max(cols[0] - m, 0):min(cols[-1] + 1 + m, W)]
     vis = visible[box]
-    alpha = vis.astype(np.float32)
-    if sigma_px > 0:
-        alpha = cv2.GaussianBlur(alpha, (0, 0), sigma_px)
-        alpha = np.where(vis, np.clip(alpha * 2.0 - 0.0, 0.5, 1.0), 0.0)
-    a = alpha[vis][:, None]
-    bg = rgb_bg[box]
-    out[box][vis] = np.clip(np.rint(a * rgb_obj[box][vis] + (1 - a) * bg[vis]), 0, 255).astype(np.uint8)
+    view = out[box]
+    view[vis] = rgb_obj[box][vis]  # alpha 1: a * obj + (1 - a) * bg is obj exactly
+    if sigma_px <= 0:
+        return out
+    alpha = cv2.GaussianBlur(vis.astype(np.float32), (0, 0), sigma_px)
+    edge = vis & (alpha < 0.5)  # mixed: 2 alpha clipped to [0.5, 1] below 1
+    a = np.maximum(alpha[edge] * 2.0 - 0.0, 0.5)[:, None]
+    view[edge] = np.clip(np.rint(a * rgb_obj[box][edge] + (1 - a) * rgb_bg[box][edge]), 0, 255).astype(np.uint8)
     return out
 
 
@@ -124,37 +125,51 @@ def sensor_depth(depth: np.ndarray, visible: np.ndarray, fx: float, rng: np.rand
     """Depth with the sensor model applied to the ``visible`` rendered pixels (others untouched).
 
     Works on the box around the visible pixels (plus a 2-pixel border for the silhouette test);
-    the random draws are made over that box, so the result depends on the scene alone.
+    the random draws are made over that box, so the result depends on the scene alone. Only the
+    visible pixels change, so the silhouette and grazing tests are evaluated at those alone (the
+    same arithmetic as over the whole box: the 2-pixel border keeps every visible pixel inside).
     """
     out = np.array(depth, dtype=np.float32)  # a copy, whatever the input dtype
-    if not p.enabled or not visible.any():
+    if not p.enabled:
         return out
-    ys, xs = np.nonzero(visible)
+    rows, cols = np.flatnonzero(visible.any(axis=1)), np.flatnonzero(visible.any(axis=0))
+    if len(rows) == 0:
+        return out
     H, W = depth.shape
-    y0, y1, x0, x1 = max(ys.min() - 2, 0), min(ys.max() + 3, H), max(xs.min() - 2, 0), min(xs.max() + 3, W)
-    d_box = depth[y0:y1, x0:x1].astype(np.float64)
+    y0, y1 = max(rows[0] - 2, 0), min(rows[-1] + 3, H)
+    x0, x1 = max(cols[0] - 2, 0), min(cols[-1] + 3, W)
+    z_box = depth[y0:y1, x0:x1].astype(np.float64)
+    h, w = z_box.shape
     vis = visible[y0:y1, x0:x1]
-    z = d_box[vis]
-    z = z + rng.normal(0.0, 1.0, z.shape) * (p.sigma_m + p.sigma_per_m2 * z * z)
+    at = np.flatnonzero(vis)  # the visible pixels, flat in the box (row-major, as a mask selects)
+    iy, ix = np.divmod(at, w)
+    z_flat = z_box.ravel()
+    z0 = z_flat[at]
+    z = z0 + rng.normal(0.0, 1.0, z0.shape) * (p.sigma_m + p.sigma_per_m2 * z0 * z0)
     step = z * z / (fx * p.baseline_m) * p.subpixel  # disparity quantisation
-    box = out[y0:y1, x0:x1]
-    box[vis] = (np.rint(z / step) * step).astype(np.float32)
-    # Silhouettes: a jump to a neighbour larger than edge_jump_m.
-    d = np.nan_to_num(d_box, nan=0.0)
-    jx = np.abs(np.diff(d, axis=1)) > p.edge_jump_m
-    jy = np.abs(np.diff(d, axis=0)) > p.edge_jump_m
-    jump = np.zeros(d.shape, bool)
-    jump[:, 1:] |= jx
-    jump[:, :-1] |= jx
-    jump[1:, :] |= jy
-    jump[:-1, :] |= jy
-    drop = jump & (rng.random(d.shape) < p.edge_drop)
-    # Grazing angles from the depth gradient: the surface slope against the viewing ray.
-    gz_y, gz_x = np.gradient(np.where(vis, d_box, np.nan))
+    value = (np.rint(z / step) * step).astype(np.float32)
+    # Silhouettes: a jump to a 4-neighbour larger than edge_jump_m (missing depth counts as 0 m).
+    d = np.nan_to_num(z_flat, nan=0.0)
+    here = d[at]
+    left, right, up, down = ix > 0, ix < w - 1, iy > 0, iy < h - 1
+    jump = np.zeros(len(at), bool)
+    for inside, offset in ((left, -1), (right, 1), (up, -w), (down, w)):  # outside the box: itself, no jump
+        jump |= np.abs(d[np.where(inside, at + offset, at)] - here) > p.edge_jump_m
+    drop = jump & (rng.random((h, w)).ravel()[at] < p.edge_drop)
+    # Grazing angles from the depth gradient, as np.gradient gives it at the visible pixels (central
+    # differences, one-sided at the box's edges; a neighbour not visible: NaN, no drop): the
+    # surface slope against the viewing ray.
+    masked = np.where(vis.ravel(), z_flat, np.nan)
+    gz_x = ((masked[np.where(right, at + 1, at)] - masked[np.where(left, at - 1, at)])
+            / np.where(left & right, 2.0, 1.0))
+    gz_y = ((masked[np.where(down, at + w, at)] - masked[np.where(up, at - w, at)])
+            / np.where(up & down, 2.0, 1.0))
     with np.errstate(invalid="ignore", divide="ignore"):
-        slope = np.hypot(gz_x, gz_y) * fx / np.maximum(d_box, 1e-6)
+        slope = np.hypot(gz_x, gz_y) * fx / np.maximum(z0, 1e-6)
         grazing = np.degrees(np.arctan(slope)) > p.grazing_deg
-    drop |= np.nan_to_num(grazing, nan=False).astype(bool)
-    drop |= rng.random(d.shape) < p.dropout
-    box[vis & drop] = np.nan
+    drop |= grazing
+    drop |= rng.random((h, w)).ravel()[at] < p.dropout
+    value[drop] = np.nan
+    box = out[y0:y1, x0:x1]
+    box[iy, ix] = value
     return out

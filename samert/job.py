@@ -34,7 +34,7 @@ from reart_data.shards import iter_labels, save_manifest, sha256_file, shard_nam
 from .config import JobConfig
 from .plan import shard_ranges
 from .ray_executor import run_ray
-from .worker import JobWorker, WorkerBug, WorkerDied, prepare
+from .worker import JobWorker, WorkerBug, WorkerDied, prepare, prepared_models
 
 log = logging.getLogger(__name__)
 
@@ -230,12 +230,14 @@ def _describe(e: BaseException) -> tuple[bool, str, str]:
     return isinstance(e, InputError), f"{type(e).__name__}: {e}", "".join(traceback.format_exception(e))
 
 
-def _worker_main(conn, cfg_dict: dict, context: dict, parent_pid: int, log_level: int) -> None:
-    """A local worker: make the shards the parent sends (one index at a time, None to stop)."""
+def _worker_main(conn, cfg_dict: dict, context: dict, parent_pid: int, log_level: int,
+                 prepared: bytes | None = None) -> None:
+    """A local worker: make the shards the parent sends (one index at a time, None to stop);
+    ``prepared``: the parent's models (:func:`~samert.worker.prepared_models`)."""
     die_with_parent(parent_pid)
     logging.basicConfig(level=log_level, format="%(levelname)s %(name)s: %(message)s")
     try:
-        worker = JobWorker(JobConfig.from_dict(cfg_dict), context)
+        worker = JobWorker(JobConfig.from_dict(cfg_dict), context, prepared)
         while (index := conn.recv()) is not None:
             try:
                 conn.send(("done", index, worker.make_shard(index)))
@@ -284,10 +286,19 @@ def _run_local(cfg: JobConfig, context: dict, pending: list[int], workers: int):
     todo = list(pending)
     level = logging.getLogger().getEffectiveLevel()
     running: dict = {}  # parent end of the pipe -> [process, shard index or None]
+    # The models prepared here (prepare() did), pickled once: each worker unpickles them (~10 ms)
+    # rather than loading them again (~0.6 s of CPU per worker on the bundled assets). Should that
+    # fail, the workers prepare their own and report the failure as usual (a WorkerBug, an InputError).
+    try:
+        prepared = prepared_models(cfg, context)
+    except Exception:  # noqa: BLE001 - reported by the workers, which meet it again
+        log.debug("the workers prepare their own models", exc_info=True)
+        prepared = None
     try:
         for _ in range(min(workers, len(todo))):
             mine, theirs = ctx.Pipe()
-            proc = ctx.Process(target=_worker_main, args=(theirs, cfg.to_dict(), context, os.getpid(), level),
+            proc = ctx.Process(target=_worker_main,
+                               args=(theirs, cfg.to_dict(), context, os.getpid(), level, prepared),
                                daemon=True, name="samert-worker")
             proc.start()
             theirs.close()

@@ -345,6 +345,15 @@ class ScenePlacer:
     def model(self, model_id: str) -> ArticulatedModel:
         return self._prepared[model_id].model
 
+    def adopt(self, models: Sequence[PreparedModel], distractors: Sequence[PreparedModel] = ()) -> None:
+        """Take models and distractors prepared in another process of the job for the same entries
+        (``samert.worker.prepared_models``, unpickled); any other is ignored, and prepared here."""
+        for done, entries, given in ((self._prepared, self.entries, models),
+                                     (self._prepared_distractors, [d.model_entry() for d in self.distractor_entries],
+                                      distractors)):
+            mine = {e.id: e for e in entries}
+            done.update((p.entry.id, p) for p in given if mine.get(p.entry.id) == p.entry)
+
     def prepared_distractors(self) -> list[PreparedModel]:
         """Every usable distractor, prepared like a model (``samert.distractors``); one that cannot
         be is left out with its reason (``excluded_distractors``), none usable is an InputError."""

@@ -84,6 +84,7 @@ class SampleMaker:
         self._renderer = renderer
         self._models: dict[str, ArticulatedModel] = {}
         self._meshes: dict[tuple, list[RenderMesh]] = {}
+        self._base_meshes: dict[tuple[str, str], list[RenderMesh]] = {}  # a link's meshes as loaded
         self._frame_data: dict[tuple, dict] = {}  # per background (re-placed arrangements visit several)
 
     # ----------------------------------------------------------------------------- caches
@@ -123,13 +124,18 @@ class SampleMaker:
         tex_key = None if texture is None else repr(sorted(texture.items()))
         key = (inst.urdf_path, link, tex_key, round(inst.m_per_unit, 6) if texture else None)
         if key not in self._meshes:
-            meshes = []
-            for m in self.model(inst.urdf_path).links[link].meshes:
-                rm = RenderMesh.from_trimesh(m, name=f"{inst.model_id}/{link}")
-                if texture is not None:  # procedural albedo evaluated in metres in the link frame
-                    rm = RenderMesh(rm.vertices, rm.faces, rm.normals,
-                                    colors=texture_colors(rm.vertices * inst.m_per_unit, texture), name=rm.name)
-                meshes.append(rm)
+            base = self._base_meshes.get((inst.urdf_path, link))
+            if base is None:  # converted once (a scan's texture too), re-coloured per texture below
+                base = [RenderMesh.from_trimesh(m, name=f"{inst.model_id}/{link}")
+                        for m in self.model(inst.urdf_path).links[link].meshes]
+                if len(self._base_meshes) > 512:
+                    self._base_meshes.pop(next(iter(self._base_meshes)))
+                self._base_meshes[(inst.urdf_path, link)] = base
+            meshes = base
+            if texture is not None:  # procedural albedo evaluated in metres in the link frame
+                meshes = [RenderMesh(rm.vertices, rm.faces, rm.normals,
+                                     colors=texture_colors(rm.vertices * inst.m_per_unit, texture), name=rm.name)
+                          for rm in base]
             if len(self._meshes) > 512:  # bound the cache (GPU buffers follow via forget)
                 for old in self._meshes.pop(next(iter(self._meshes))):
                     if self._renderer is not None:
@@ -165,11 +171,14 @@ class SampleMaker:
         renderer = self.renderer(scene.intrinsics)
         items = self.render_items(scene)
         lights = tuple(Light(lt.direction, lt.color, lt.intensity) for lt in scene.lights)
-        out = renderer.render(items, lights=lights, ambient=scene.ambient)
+        # The amodal silhouettes of the parts come from the render's own pass (gl back end).
+        parts = self.amodal_groups(items)
+        out, sils = renderer.render_with_silhouettes(items, list(parts.values()), lights=lights,
+                                                     ambient=scene.ambient)
         times["render"] = time.perf_counter() - t0
 
         t0 = time.perf_counter()
-        amodal = self.amodal(renderer, items)
+        amodal = self.amodal(renderer, items, dict(zip(parts, sils, strict=True)))
         times["amodal"] = time.perf_counter() - t0
 
         t0 = time.perf_counter()
@@ -210,16 +219,25 @@ class SampleMaker:
         return Sample(key, rgb, depth, instance, part, nocs, labels), times
 
     @staticmethod
-    def amodal(renderer: Renderer, items: list[RenderItem]) -> dict[tuple[int, int | None], Silhouette]:
-        """The full silhouette of every part (key ``(id, part_id)``) and every instance (``(id, None)``),
-        each drawn alone: unoccluded by the other objects and by the real scene. One pass per part;
-        an instance is the union of its parts (coverage is per triangle, so the union is exact) and
-        gets its own pass only when it reaches past the image (its outside pixels may overlap)."""
-        parts: dict[tuple[int, int | None], list[RenderItem]] = {}
+    def amodal_groups(items: list[RenderItem]) -> dict[tuple[int, int], list[RenderItem]]:
+        """The items of each part, key ``(instance id, part id)``."""
+        parts: dict[tuple[int, int], list[RenderItem]] = {}
         for it in items:
             parts.setdefault((it.instance_id, it.part_id), []).append(it)
-        out: dict[tuple[int, int | None], Silhouette] = dict(
-            zip(parts, renderer.silhouettes(list(parts.values())), strict=True))
+        return parts
+
+    @staticmethod
+    def amodal(renderer: Renderer, items: list[RenderItem],
+               part_silhouettes: dict[tuple[int, int], Silhouette] | None = None
+               ) -> dict[tuple[int, int | None], Silhouette]:
+        """The full silhouette of every part (key ``(id, part_id)``) and every instance (``(id, None)``),
+        each drawn alone: unoccluded by the other objects and by the real scene. The parts' are
+        ``part_silhouettes`` (from :meth:`Renderer.render_with_silhouettes`) or drawn here (one
+        pass); an instance is the union of its parts (coverage is per triangle, so the union is
+        exact) and gets its own pass only when it reaches past the image (its outside pixels may overlap)."""
+        parts = SampleMaker.amodal_groups(items)
+        out: dict[tuple[int, int | None], Silhouette] = dict(part_silhouettes) if part_silhouettes is not None \
+            else dict(zip(parts, renderer.silhouettes(list(parts.values())), strict=True))
         for iid in dict.fromkeys(k[0] for k in parts):
             own = [out[k] for k in parts if k[0] == iid]
             if any(p.truncated for p in own):

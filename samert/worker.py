@@ -15,6 +15,7 @@ import dataclasses
 import hashlib
 import json
 import logging
+import pickle
 import time
 from collections import Counter
 from concurrent.futures import ThreadPoolExecutor
@@ -216,25 +217,41 @@ def _encode_timed(sample) -> tuple[str, dict[str, bytes], float]:
     return sample.key, members, time.thread_time() - t0
 
 
+def _placer(cfg: JobConfig, context: dict):
+    """The job's ``samert.placement.ScenePlacer`` (its models and distractors not yet prepared)."""
+    from reart_data.distractors import DistractorEntry
+
+    from .placement import ScenePlacer
+
+    entries = [ModelEntry(id_, cat, Path(urdf)) for id_, cat, urdf in context["models"]]
+    distractors = [DistractorEntry(id_, Path(urdf), float(diag)) for id_, urdf, diag in context.get("distractors", ())]
+    return ScenePlacer(entries, placement_params(cfg), distractors=distractors)
+
+
+def prepared_models(cfg: JobConfig, context: dict) -> bytes:
+    """The job's models and distractors prepared (``ScenePlacer.prepared``; in the process that ran
+    :func:`prepare` the models are its own, kept by ``placement.prepared_once``), pickled: what the
+    parent hands each worker process (:class:`JobWorker` ``prepared``)."""
+    with _placer(cfg, context) as placer:
+        return pickle.dumps((placer.prepared(), placer.prepared_distractors()), protocol=pickle.HIGHEST_PROTOCOL)
+
+
 class JobWorker:
     """Makes shards of one job in one process (renderer, physics world and caches kept)."""
 
-    def __init__(self, cfg: JobConfig, context: dict):
+    def __init__(self, cfg: JobConfig, context: dict, prepared: bytes | None = None):
+        """``prepared``: :func:`prepared_models` of this job, made by the parent process (a worker
+        process then unpickles its models instead of loading them: ~10 ms instead of ~0.6 s)."""
         from .sample import SampleMaker
 
         self.cfg = cfg
         self.context = context
         self.out = Path(context["out"])
         self.library = BackgroundLibrary.open(context["background_root"])
-        from reart_data.distractors import DistractorEntry
-
-        from .placement import ScenePlacer
-
         self.maker = SampleMaker(sample_params(cfg))
-        entries = [ModelEntry(id_, cat, Path(urdf)) for id_, cat, urdf in context["models"]]
-        distractors = [DistractorEntry(id_, Path(urdf), float(diag))
-                       for id_, urdf, diag in context.get("distractors", ())]
-        self.placer = ScenePlacer(entries, placement_params(cfg), distractors=distractors)
+        self.placer = _placer(cfg, context)
+        if prepared is not None:
+            self.placer.adopt(*pickle.loads(prepared))
         self.maker._models = {str(p.entry.urdf): p.model  # share loads
                               for p in self.placer.prepared() + self.placer.prepared_distractors()}
         self._frames: dict[str, object] = {}
@@ -247,7 +264,7 @@ class JobWorker:
             if len(self._frames) > 16:
                 self._frames.pop(next(iter(self._frames)))
             self._frames[id_] = self.library.load(id_)
-            self._desks[id_] = load_desk(self.library, id_, self.cfg.desk_params())
+            self._desks[id_] = load_desk(self.library, id_, self.cfg.desk_params(), frame=self._frames[id_])
         return self._frames[id_], self._desks[id_]
 
     def make_shard(self, index: int) -> ShardResult:

@@ -66,6 +66,17 @@ class Renderer:
             return self.backend.silhouettes(groups)
         return [_silhouette_by_render(self, items) for items in groups]
 
+    def render_with_silhouettes(self, items: list[RenderItem], groups: list[list[RenderItem]],
+                                lights: tuple[Light, ...] = DEFAULT_LIGHTS,
+                                ambient: tuple[float, float, float] = DEFAULT_AMBIENT
+                                ) -> tuple[RenderOutput, list[Silhouette]]:
+        """``(render(items), silhouettes(groups))``, each group a list of some of ``items``; the gl
+        back end takes each silhouette from the render's ids where no other item reaches and draws
+        the rest only (the same maps and silhouettes, bit for bit)."""
+        if hasattr(self.backend, "render_with_silhouettes"):
+            return self.backend.render_with_silhouettes(items, groups, lights=lights, ambient=ambient)
+        return self.render(items, lights, ambient), self.silhouettes(groups)
+
     def render_view_depth(self, items: list[RenderItem], T_view_cam, half_extent: float, size: int,
                           near: float, far: float):
         """Orthographic depth from a view frame (shadow maps); gl back end only."""

@@ -6,7 +6,12 @@ fragment shader (exact, not read back from the non-linear z-buffer); NOCS is the
 ``T_nocs_obj`` applied per fragment (exact for planar triangles). No multisampling anywhere, so
 ids and NOCS are never blended at edges.
 
-Why one module (~520 lines): the shaders, the framebuffer and the mesh buffers share one GL
+Amodal silhouettes (``silhouettes``, ``render_with_silhouettes``) and shadow maps use programs
+that take the position only (coverage: the ids; depth: z), computed with the main vertex shader's
+very expression, so they cover the same pixels at the same depths. On llvmpipe the cost is mostly
+per rasterised triangle, so passes, not pixels, are what to save (``bench/gl_stages.py``).
+
+Why one module (~700 lines): the shaders, the framebuffer and the mesh buffers share one GL
 context's state; splitting them would spread that state over modules.
 """
 
@@ -91,6 +96,39 @@ void main() {
 }
 """
 
+# Depth only (shadow maps) and coverage (silhouettes): the position exactly as the main vertex
+# shader computes it (so the same pixels and depths), and z.
+_DEPTH_VERTEX = """
+#version 330 core
+layout(location = 0) in vec3 a_pos;
+uniform mat4 u_T_cam_obj;
+uniform mat4 u_proj_cv;
+out float v_z;
+void main() {
+    vec4 p_cam = u_T_cam_obj * vec4(a_pos, 1.0);
+    v_z = p_cam.z;
+    gl_Position = u_proj_cv * p_cam;
+}
+"""
+
+_DEPTH_FRAGMENT = """
+#version 330 core
+in float v_z;
+layout(location = 0) out float o_z;
+void main() {
+    o_z = v_z;
+}
+"""
+
+_COVERAGE_FRAGMENT = """
+#version 330 core
+uniform uvec2 u_ids;
+layout(location = 2) out uvec2 o_ids;
+void main() {
+    o_ids = u_ids;
+}
+"""
+
 
 def _compile(src: str, kind: int) -> int:
     shader = GL.glCreateShader(kind)
@@ -101,9 +139,9 @@ def _compile(src: str, kind: int) -> int:
     return shader
 
 
-def _program() -> int:
+def _program(vertex: str = _VERTEX, fragment: str = _FRAGMENT) -> int:
     prog = GL.glCreateProgram()
-    for src, kind in ((_VERTEX, GL.GL_VERTEX_SHADER), (_FRAGMENT, GL.GL_FRAGMENT_SHADER)):
+    for src, kind in ((vertex, GL.GL_VERTEX_SHADER), (fragment, GL.GL_FRAGMENT_SHADER)):
         GL.glAttachShader(prog, _compile(src, kind))
     GL.glLinkProgram(prog)
     if not GL.glGetProgramiv(prog, GL.GL_LINK_STATUS):
@@ -111,23 +149,52 @@ def _program() -> int:
     return prog
 
 
-def _framebuffer(width: int, height: int) -> tuple[int, list[int]]:
-    """A framebuffer with the three colour targets (colour, NOCS + z, ids) and a float depth buffer."""
+_UNIFORMS = ("u_T_cam_obj", "u_proj_cv", "u_normal_cam", "u_T_nocs_obj", "u_albedo_mode", "u_base_color",
+             "u_texture", "u_num_lights", "u_light_dir", "u_light_rgb", "u_ambient", "u_ids", "u_has_nocs")
+
+
+class _Program:
+    """A linked program and its uniforms' locations (-1: not in this program)."""
+
+    def __init__(self, vertex: str = _VERTEX, fragment: str = _FRAGMENT):
+        self.id = _program(vertex, fragment)
+        self.u = {name: GL.glGetUniformLocation(self.id, name) for name in _UNIFORMS}
+
+
+def _framebuffer(width: int, height: int, formats: tuple[int, ...] = (GL.GL_RGBA8, GL.GL_RGBA32F, GL.GL_RG32UI)
+                 ) -> tuple[int, list[int]]:
+    """A framebuffer with colour targets of ``formats`` (default: colour, NOCS + z, ids) and a float
+    depth buffer (the last of the renderbuffers returned)."""
     fbo = GL.glGenFramebuffers(1)
     GL.glBindFramebuffer(GL.GL_FRAMEBUFFER, fbo)
-    rbos = list(GL.glGenRenderbuffers(4))
-    for i, fmt in enumerate([GL.GL_RGBA8, GL.GL_RGBA32F, GL.GL_RG32UI]):
+    rbos = [int(r) for r in np.atleast_1d(GL.glGenRenderbuffers(len(formats) + 1))]
+    for i, fmt in enumerate(formats):
         GL.glBindRenderbuffer(GL.GL_RENDERBUFFER, rbos[i])
         GL.glRenderbufferStorage(GL.GL_RENDERBUFFER, fmt, width, height)
         GL.glFramebufferRenderbuffer(GL.GL_FRAMEBUFFER, GL.GL_COLOR_ATTACHMENT0 + i, GL.GL_RENDERBUFFER,
                                      rbos[i])
-    GL.glBindRenderbuffer(GL.GL_RENDERBUFFER, rbos[3])
+    GL.glBindRenderbuffer(GL.GL_RENDERBUFFER, rbos[-1])
     GL.glRenderbufferStorage(GL.GL_RENDERBUFFER, GL.GL_DEPTH_COMPONENT32F, width, height)
-    GL.glFramebufferRenderbuffer(GL.GL_FRAMEBUFFER, GL.GL_DEPTH_ATTACHMENT, GL.GL_RENDERBUFFER, rbos[3])
+    GL.glFramebufferRenderbuffer(GL.GL_FRAMEBUFFER, GL.GL_DEPTH_ATTACHMENT, GL.GL_RENDERBUFFER, rbos[-1])
     status = GL.glCheckFramebufferStatus(GL.GL_FRAMEBUFFER)
     if status != GL.GL_FRAMEBUFFER_COMPLETE:
         raise RenderSetupError(f"framebuffer incomplete (status 0x{status:x})")
     return fbo, rbos
+
+
+def _intersect(a: tuple[int, int, int, int], b: tuple[int, int, int, int]) -> tuple[int, int, int, int] | None:
+    """The overlap of two pixel boxes ``(x0, y0, x1, y1)`` (None: none)."""
+    x0, y0, x1, y1 = max(a[0], b[0]), max(a[1], b[1]), min(a[2], b[2]), min(a[3], b[3])
+    return (x0, y0, x1, y1) if x1 > x0 and y1 > y0 else None
+
+
+def _pixel_box(mask: np.ndarray, box: tuple[int, int, int, int]) -> list[int] | None:
+    """``[x0, y0, x1, y1]`` of the pixels of ``mask`` (all inside ``box``); None if none."""
+    x0, y0, x1, y1 = box
+    ys, xs = np.nonzero(mask[y0:y1, x0:x1])
+    if len(xs) == 0:
+        return None
+    return [int(xs.min()) + x0, int(ys.min()) + y0, int(xs.max()) + 1 + x0, int(ys.max()) + 1 + y0]
 
 
 class _GpuMesh:
@@ -192,13 +259,9 @@ class GLRenderer:
         self.near, self.far = near, far
         W, H = intrinsics.width, intrinsics.height
         self._platform = context.create_platform(W, H)
-        self._prog = _program()
-        self._uniforms = {
-            name: GL.glGetUniformLocation(self._prog, name)
-            for name in ("u_T_cam_obj", "u_proj_cv", "u_normal_cam", "u_T_nocs_obj", "u_albedo_mode",
-                         "u_base_color", "u_texture", "u_num_lights", "u_light_dir", "u_light_rgb",
-                         "u_ambient", "u_ids", "u_has_nocs")
-        }
+        self._prog = _Program()
+        self._depth_prog = _Program(_DEPTH_VERTEX, _DEPTH_FRAGMENT)
+        self._coverage_prog = _Program(_DEPTH_VERTEX, _COVERAGE_FRAGMENT)
         self._fbo, self._rbos = _framebuffer(W, H)
         self._proj_cv = (intrinsics.gl_projection(near, far) @ T_GL_CV).astype(np.float32)
         self._meshes: dict[int, tuple[RenderMesh, _GpuMesh]] = {}
@@ -263,16 +326,74 @@ class GLRenderer:
         finally:
             GL.glDisable(GL.GL_SCISSOR_TEST)
 
-    def _screen_box(self, items: list[RenderItem], intrinsics: Intrinsics | None = None
-                    ) -> tuple[int, int, int, int]:
+    def render_with_silhouettes(self, items: list[RenderItem], groups: list[list[RenderItem]],
+                                lights: tuple[Light, ...] = DEFAULT_LIGHTS,
+                                ambient: tuple[float, float, float] = DEFAULT_AMBIENT
+                                ) -> tuple[RenderOutput, list[Silhouette]]:
+        """:meth:`render` of ``items`` and :meth:`silhouettes` of ``groups`` (each a list of some
+        of ``items``, the very objects; others are drawn alone), the same maps and masks bit for
+        bit, drawing less: where no other item's screen box reaches, a group's silhouette is the
+        render's own pixels of it (nothing else draws there), so a group that is all the items of
+        its (instance, part) ids is drawn again (coverage only) just over its box's overlap with
+        the other items' boxes. On llvmpipe rasterising costs per triangle, and a small scissor
+        rejects most of them."""
+        out = self.render(items, lights, ambient)
+        W, H = self.intrinsics.width, self.intrinsics.height
+        corners: dict[int, np.ndarray] = {}
+        boxes = [self._screen_box(g, corners=corners) for g in groups]
+        own = {id(it): self._screen_box([it], corners=corners) for it in items}
+        keys = out.instance_id.astype(np.uint32) << np.uint32(16) | out.part_id  # the render's ids per pixel
+        ids_of = {}  # (instance, part) -> the items that carry them
+        for it in items:
+            ids_of.setdefault((int(it.instance_id), int(it.part_id)), set()).add(id(it))
+        masks, redraw, rects = [], [], []
+        for k, (g, box) in enumerate(zip(groups, boxes, strict=True)):
+            mask = np.zeros((H, W), bool)
+            masks.append(mask)
+            x0, y0, x1, y1 = box
+            if x1 <= x0 or y1 <= y0:
+                continue
+            mine = {id(it) for it in g}
+            pairs = {(int(it.instance_id), int(it.part_id)) for it in g}
+            if mine - set(own) or (0, 0) in pairs or set().union(*(ids_of[p] for p in pairs)) != mine:
+                redraw.append(k)  # not the render's items, or not told apart by its ids: drawn alone
+                rects.append(box)
+                continue
+            near = [_intersect(box, b) for i, b in own.items() if i not in mine]
+            near = [b for b in near if b is not None]
+            sel = np.isin(keys[y0:y1, x0:x1], np.array([p[0] << 16 | p[1] for p in pairs], np.uint32))
+            mask[y0:y1, x0:x1] = sel
+            if near:
+                redraw.append(k)
+                rects.append((min(b[0] for b in near), min(b[1] for b in near), max(b[2] for b in near),
+                              max(b[3] for b in near)))
+        self._platform.make_current()
+        for start in range(0, len(redraw), 32):
+            chunk = redraw[start:start + 32]
+            chunk_rects = rects[start:start + 32]
+            bits, (ux, uy) = self._coverage_bits(self._fbo, self._proj_cv, (W, H), [groups[k] for k in chunk],
+                                                 chunk_rects)
+            for bit, (k, (x0, y0, x1, y1)) in enumerate(zip(chunk, chunk_rects, strict=True)):
+                masks[k][y0:y1, x0:x1] = (bits[y0 - uy:y1 - uy, x0 - ux:x1 - ux] >> np.uint32(bit)) & np.uint32(1) > 0
+        fulls = [_pixel_box(m, b) for m, b in zip(masks, boxes, strict=True)]
+        return out, self._with_truncation(groups, masks, fulls, corners)
+
+    def _screen_box(self, items: list[RenderItem], intrinsics: Intrinsics | None = None,
+                    corners: dict[int, np.ndarray] | None = None) -> tuple[int, int, int, int]:
         """``(x0, y0, x1, y1)`` pixels (max exclusive, rows top-first) that hold every item: the
         projection of their bounding boxes' corners; the whole image if any corner is behind
-        the near plane. Only this box is read back. ``intrinsics``: another camera (default ours)."""
+        the near plane. Only this box is read back. ``intrinsics``: another camera (default ours);
+        ``corners``: each item's camera-frame corners by ``id``, filled and reused (within one call)."""
         K = intrinsics or self.intrinsics
         W, H = K.width, K.height
         if not items:
             return 0, 0, 0, 0
-        corners = np.concatenate([apply(np.asarray(it.T_cam_obj, float), it.mesh.box_corners) for it in items])
+        if corners is None:
+            corners = {}
+        for it in items:
+            if id(it) not in corners:
+                corners[id(it)] = apply(np.asarray(it.T_cam_obj, float), it.mesh.box_corners)
+        corners = np.concatenate([corners[id(it)] for it in items])
         if (corners[:, 2] <= self.near).any():
             return 0, 0, W, H
         uv = K.project(corners)
@@ -288,11 +409,10 @@ class GLRenderer:
         very projection and viewport of :meth:`render`, so its pixels are those a render of the
         group alone covers. Groups reaching past the image get a second pass on BOP's canvas
         (3 W x 3 H, principal point moved by (W, H)) that counts the pixels outside the image."""
-        K = self.intrinsics
-        W, H = K.width, K.height
-        big = Intrinsics(K.fx, K.fy, K.cx + W, K.cy + H, 3 * W, 3 * H)
+        W, H = self.intrinsics.width, self.intrinsics.height
         self._platform.make_current()
-        boxes = [self._screen_box(items) for items in groups]
+        corners: dict[int, np.ndarray] = {}
+        boxes = [self._screen_box(items, corners=corners) for items in groups]
         masks = [np.zeros((H, W), bool) for _ in groups]
         fulls: list[list[int] | None] = [None] * len(groups)  # each mask's pixel box
         drawn = [k for k, b in enumerate(boxes) if b[2] > b[0] and b[3] > b[1]]
@@ -302,15 +422,22 @@ class GLRenderer:
                                                  [boxes[k] for k in chunk])
             for bit, k in enumerate(chunk):
                 x0, y0, x1, y1 = boxes[k]
-                own = (bits[y0 - uy:y1 - uy, x0 - ux:x1 - ux] >> np.uint32(bit)) & np.uint32(1) > 0
-                masks[k][y0:y1, x0:x1] = own
-                ys, xs = np.nonzero(own)
-                if len(xs):
-                    fulls[k] = [int(xs.min()) + x0, int(ys.min()) + y0, int(xs.max()) + 1 + x0, int(ys.max()) + 1 + y0]
+                masks[k][y0:y1, x0:x1] = (bits[y0 - uy:y1 - uy, x0 - ux:x1 - ux] >> np.uint32(bit)) & np.uint32(1) > 0
+                fulls[k] = _pixel_box(masks[k], boxes[k])
+        return self._with_truncation(groups, masks, fulls, corners)
+
+    def _with_truncation(self, groups: list[list[RenderItem]], masks: list[np.ndarray],
+                         fulls: list[list[int] | None], corners: dict[int, np.ndarray]) -> list[Silhouette]:
+        """The silhouettes of ``groups`` from their in-image ``masks`` and pixel boxes ``fulls``:
+        groups reaching past the image drawn on BOP's canvas to count (and box) their outside
+        pixels. ``corners``: as for :meth:`_screen_box`."""
+        K = self.intrinsics
+        W, H = K.width, K.height
+        big = Intrinsics(K.fx, K.fy, K.cx + W, K.cy + H, 3 * W, 3 * H)
         out = []
         for items, mask, full in zip(groups, masks, fulls, strict=True):
             truncated = 0
-            cb = self._screen_box(items, big)
+            cb = self._screen_box(items, big, corners)
             if items and (cb[0] < W or cb[1] < H or cb[2] > 2 * W or cb[3] > 2 * H) and cb[2] > cb[0] \
                     and cb[3] > cb[1]:
                 fbo = self._canvas_fbo((3 * W, 3 * H))
@@ -358,7 +485,7 @@ class GLRenderer:
             GL.glLogicOp(GL.GL_OR)
             for bit, (items, (bx0, by0, bx1, by1)) in enumerate(zip(groups, boxes, strict=True)):
                 GL.glScissor(bx0, H - by1, bx1 - bx0, by1 - by0)
-                self._draw(items, proj_cv, (), (0.0, 0.0, 0.0), ids=(1 << bit, 0))
+                self._draw(items, proj_cv, (), (0.0, 0.0, 0.0), ids=(1 << bit, 0), prog=self._coverage_prog)
             crop = np.empty((h, w), np.uint32)
             GL.glPixelStorei(GL.GL_PACK_ALIGNMENT, 1)
             GL.glReadBuffer(GL.GL_COLOR_ATTACHMENT2)
@@ -389,11 +516,28 @@ class GLRenderer:
         return fbo
 
     def _draw(self, items: list[RenderItem], proj_cv: np.ndarray, lights, ambient,
-              T_view_cam: np.ndarray | None = None, ids: tuple[int, int] | None = None) -> None:
-        """Draw ``items``; ``ids``: written to the id target instead of each item's (silhouettes)."""
-        u = self._uniforms
-        GL.glUseProgram(self._prog)
+              T_view_cam: np.ndarray | None = None, ids: tuple[int, int] | None = None,
+              prog: _Program | None = None) -> None:
+        """Draw ``items`` with ``prog`` (default the main program); ``ids``: written to the id
+        target instead of each item's (silhouettes). The depth and coverage programs take the
+        position (and the ids) only."""
+        prog = prog or self._prog
+        u = prog.u
+        GL.glUseProgram(prog.id)
         GL.glUniformMatrix4fv(u["u_proj_cv"], 1, GL.GL_TRUE, proj_cv)
+        if prog in (self._depth_prog, self._coverage_prog):  # the position (and the ids) only
+            for item in items:
+                T = np.asarray(item.T_cam_obj, dtype=np.float64)
+                if T_view_cam is not None:
+                    T = T_view_cam @ T
+                GL.glUniformMatrix4fv(u["u_T_cam_obj"], 1, GL.GL_TRUE, T.astype(np.float32))
+                if u["u_ids"] >= 0:
+                    GL.glUniform2ui(u["u_ids"], *(ids or (int(item.instance_id), int(item.part_id))))
+                gpu = self._gpu(item.mesh)
+                GL.glBindVertexArray(gpu.vao)
+                GL.glDrawElements(GL.GL_TRIANGLES, gpu.count, GL.GL_UNSIGNED_INT, None)
+            GL.glBindVertexArray(0)
+            return
         lights = list(lights)[:MAX_LIGHTS]
         dirs = np.zeros((MAX_LIGHTS, 3), np.float32)
         rgbs = np.zeros((MAX_LIGHTS, 3), np.float32)
@@ -443,29 +587,31 @@ class GLRenderer:
         fbo = self._view_fbo(size)
         GL.glBindFramebuffer(GL.GL_FRAMEBUFFER, fbo)
         GL.glViewport(0, 0, size, size)
-        GL.glDrawBuffers(3, [GL.GL_COLOR_ATTACHMENT0, GL.GL_COLOR_ATTACHMENT1, GL.GL_COLOR_ATTACHMENT2])
+        GL.glDrawBuffers(1, [GL.GL_COLOR_ATTACHMENT0])
         GL.glEnable(GL.GL_DEPTH_TEST)
         GL.glDepthFunc(GL.GL_LESS)
-        GL.glClearBufferfv(GL.GL_COLOR, 1, np.array([np.nan] * 4, np.float32))
+        GL.glDisable(GL.GL_SCISSOR_TEST)
+        GL.glClearBufferfv(GL.GL_COLOR, 0, np.array([np.nan] * 4, np.float32))
         GL.glClearBufferfv(GL.GL_DEPTH, 0, np.ones(1, np.float32))
         e = float(half_extent)
         # clip <- OpenCV-like view: x/e, y flipped (GL y up; rows are read back top-first), z -> [-1, 1]
         proj = np.array([[1 / e, 0, 0, 0], [0, -1 / e, 0, 0],
                          [0, 0, 2 / (far - near), -(far + near) / (far - near)], [0, 0, 0, 1]], np.float32)
-        self._draw(items, proj, (), (0.0, 0.0, 0.0), T_view_cam=np.asarray(T_view_cam, np.float64))
-        geom = np.empty((size, size, 4), np.float32)
+        self._draw(items, proj, (), (0.0, 0.0, 0.0), T_view_cam=np.asarray(T_view_cam, np.float64),
+                   prog=self._depth_prog)
+        z = np.empty((size, size), np.float32)
         GL.glPixelStorei(GL.GL_PACK_ALIGNMENT, 1)
-        GL.glReadBuffer(GL.GL_COLOR_ATTACHMENT1)
-        _raw_read_pixels(0, 0, size, size, GL.GL_RGBA, GL.GL_FLOAT, geom.ctypes.data_as(ctypes.c_void_p))
-        return np.ascontiguousarray(geom[::-1, :, 3])
+        GL.glReadBuffer(GL.GL_COLOR_ATTACHMENT0)
+        _raw_read_pixels(0, 0, size, size, GL.GL_RED, GL.GL_FLOAT, z.ctypes.data_as(ctypes.c_void_p))
+        return np.ascontiguousarray(z[::-1])
 
     def _view_fbo(self, size: int) -> int:
         if self._view is not None and self._view[0] == size:
             return self._view[1]
         if self._view is not None:
             GL.glDeleteFramebuffers(1, [self._view[1]])
-            GL.glDeleteRenderbuffers(4, self._view[2])
-        fbo, rbos = _framebuffer(size, size)
+            GL.glDeleteRenderbuffers(len(self._view[2]), self._view[2])
+        fbo, rbos = _framebuffer(size, size, (GL.GL_R32F,))  # view-frame z and a depth buffer
         self._view = (size, fbo, rbos)
         return fbo
 
@@ -510,7 +656,7 @@ class GLRenderer:
         GL.glDeleteRenderbuffers(4, self._rbos)
         if self._view is not None:
             GL.glDeleteFramebuffers(1, [self._view[1]])
-            GL.glDeleteRenderbuffers(4, self._view[2])
+            GL.glDeleteRenderbuffers(len(self._view[2]), self._view[2])
         if self._canvas is not None:
             GL.glDeleteFramebuffers(1, [self._canvas[1]])
             GL.glDeleteRenderbuffers(1, [self._canvas[2]])
