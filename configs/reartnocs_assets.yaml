@@ -1,7 +1,8 @@
 # ReArtNOCS on `samert generate` data of the bundled assets (15 models, 5 categories; the *_03 of
 # each category is unseen, from assets/models/index.json, held out through the manifests' split).
-# Data: the samert jobs in configs/reartnocs_data/ (docs/reartnocs.md, "Commands"). A 50-minute CPU
-# run (2 cores); resumable. Results: docs/reartnocs.md, "The runs on the bundled assets".
+# Data: the samert jobs in configs/reartnocs_data/ (docs/reartnocs.md, "Commands"). The budget is
+# steps: 18 x 350 = 6300 (81 minutes on 2 threads of a shared 2-core machine); resumable.
+# Results: docs/reartnocs.md, "The runs on the bundled assets".
 data:
   train: [out/reartnocs/a_train_syn, out/reartnocs/a_train_ucn]  # 1200 synthetic-desk + 1000 UCN-desk images, seen models
   val: [out/reartnocs/a_val_seen]             # 100 images, seen models, other scenes
@@ -18,7 +19,7 @@ model:
   frame: desk             # crops turned into the desk frame (z up along the labels' desk_plane normal)
   mirror_nocs: true       # handedness-free NOCS loss; the poses resolve the mirror (docs/reartnocs.md)
 train:
-  epochs: 24              # ~590 steps an epoch (batch 16, ~0.25 s a step here): max_minutes ends it first
+  epochs: 18              # x max_steps_per_epoch = the budget in steps
   lr: 0.001               # Adam (paper)
   batch_size: 16          # paper
   seed: 0
@@ -29,10 +30,10 @@ train:
   weights: [1, 10, 1, 0.5, 1]
   type_ce: true           # the joint type term adds cross-entropy to 1 - IoU (docs/reartnocs.md)
   lr_decay_epochs: 6      # halve the learning rate every 6 epochs
-  max_steps_per_epoch: 0
-  max_minutes: 50         # the training budget of this run (within the hour with evaluation)
+  max_steps_per_epoch: 350
+  max_minutes: 60         # a safety stop only (a checkpoint): run `train` again to finish the steps
   checkpoint_every: 100
   val_batches: 10
   threads: 2              # torch threads: the rest of the 2 cores
   device: cpu
-out: out/reartnocs/runs/assets_final
+out: out/reartnocs/runs/assets_steps

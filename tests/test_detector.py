@@ -398,7 +398,7 @@ def test_every_documented_detector_command_runs(toy, detector_run, pose_ckpt, re
     cfg_path, run = detector_run
     cmds = documented_commands()
     subs = {"configs/reartnocs_detector.yaml": str(cfg_path), "out/reartnocs/runs/detector": str(run),
-            "out/reartnocs/runs/more/last.pt": str(pose_ckpt), "out/reartnocs/a_test_unseen_ucn": str(toy),
+            "out/reartnocs/runs/assets_steps/last.pt": str(pose_ckpt), "out/reartnocs/a_test_unseen_ucn": str(toy),
             "out/reartnocs/a_test_unseen": str(toy),
             "out/reartnocs/a_val_seen": str(toy), "../shared/real": str(real_data),
             "out/reartnocs": str(tmp_path / "out")}

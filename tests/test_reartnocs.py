@@ -681,4 +681,5 @@ def test_every_documented_command_runs(toy, tmp_path):
         assert main(["-q", *argv]) == 0, line
         seen.add(argv[0])
     assert seen >= {"make_assets", "train", "eval", "oracle"}, seen
-    assert (out / "runs" / "more" / "eval" / "report.json").is_file()
+    assert (out / "runs" / "assets_steps" / "eval" / "report.json").is_file()
+    assert (out / "runs" / "assets_steps" / "eval_norest" / "report.json").is_file()
