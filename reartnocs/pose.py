@@ -388,8 +388,8 @@ def estimate_parts(xyz: np.ndarray, seg: np.ndarray, nocs: np.ndarray, jtype_pro
             kind = "revolute" if e.jtype == 2 else "prismatic"
             joints.append(JointConstraint(e.parent, k, kind, u_nocs[k]))
     rest = None
-    if up is not None and rest_axis is not None and np.linalg.norm(up) > 0.5:
-        roots = [k for k, e in est.items() if e.parent == 0]
+    roots = [k for k, e in est.items() if e.parent == 0]
+    if up is not None and rest_axis is not None and np.linalg.norm(up) > 0.5 and roots:
         root = max([k for k in roots if est[k].jtype == 0] or roots, key=lambda k: est[k].points)
         a = np.asarray(rest_axis, float)
         rest = Rest(root, mirror_vectors(a) if mirrored else a, np.asarray(up, float))
