@@ -70,7 +70,7 @@ MIRROR_RATE_MIN = 0.1
 # in at least REST_SHARE_MIN of its validation instances gets that axis as its resting axis: the
 # poses keep its root upright on the desk (pose.Rest) unless its points contradict it. The
 # tolerance is well under the finest rotation threshold scored (5 deg): a body that stands on its
-# base is within a few hundredths of a degree in the labels; scissors lying on one blade, 0-6 deg
+# base is within 0.25 deg in the labels (mostly 0.02); scissors lying on one blade, 0-6 deg
 # off by model and by blade, do not rest on a fixed axis and are left alone.
 REST_TILT_DEG = 3.0
 REST_SHARE_MIN = 0.9
