@@ -1,7 +1,8 @@
 """The ``reartnocs`` command line.
 
 - ``reartnocs train CONFIG [--restart] [--epochs N]``: train (resuming from ``OUT/last.pt``);
-- ``reartnocs eval CKPT DATA... [--out DIR] [--jitter F] [--no-refine] [--no-rest] [--limit N] [--models ...]``:
+- ``reartnocs eval CKPT DATA... [--out DIR] [--jitter F] [--no-refine] [--no-rest] [--no-edges] [--limit N]
+  [--models ...]``:
   predict every instance (ground-truth boxes), recover poses, print the paper's AP table and
   simple per-part errors; with ``--out``, predictions and ``report.json``;
 - ``reartnocs oracle DATA... [--num-points M]``: the same with the labels in place of the network;
@@ -42,6 +43,8 @@ def _train(args: argparse.Namespace) -> int:
 
 REST_HELP = ("do not keep upright the objects of the categories that rest upright on the desk in the "
              "checkpoint's validation labels (docs/reartnocs.md)")
+EDGES_HELP = ("do not turn the upright objects onto the vertical faces seen in the depth (docs/reartnocs.md, "
+              "'Side faces')")
 
 
 def _print_report(report: dict) -> None:
@@ -58,7 +61,7 @@ def _eval_options(args: argparse.Namespace) -> dict:
     return {"out": args.out, "jitter": args.jitter, "refine": not args.no_refine, "limit": args.limit,
             "batch_size": args.batch_size, "models": set(args.models) if args.models else None,
             "exclude": set(args.exclude) if args.exclude else None, "progress": not args.quiet,
-            "rest": not getattr(args, "no_rest", False)}
+            "rest": not getattr(args, "no_rest", False), "edges": not getattr(args, "no_edges", False)}
 
 
 def _eval(args: argparse.Namespace) -> int:
@@ -77,7 +80,7 @@ def _eval(args: argparse.Namespace) -> int:
         raise InputError("--models, --exclude and --jitter are for ground-truth boxes only")
     report = evaluate_detected(args.ckpt, args.detector, args.data, out=args.out, refine=not args.no_refine,
                                limit=args.limit, batch_size=args.batch_size, min_score=args.min_score,
-                               progress=not args.quiet, rest=not args.no_rest)
+                               progress=not args.quiet, rest=not args.no_rest, edges=not args.no_edges)
     for entry in report["datasets"].values():
         entry["table"] = "detector, AP at IoU 0.5:\n" + entry["detection"]["table"] + "\n\n" + entry["table"]
     _print_report(report)
@@ -124,6 +127,7 @@ def _add_eval(sub: argparse._SubParsersAction) -> None:
     e.add_argument("--detector", default=None, help="a detector checkpoint (OUT/last.pt of `reartnocs train-detector`)")
     e.add_argument("--min-score", type=float, default=0.3, help="detections below this score are not posed")
     e.add_argument("--no-rest", action="store_true", help=REST_HELP)
+    e.add_argument("--no-edges", action="store_true", help=EDGES_HELP)
     e.set_defaults(func=_eval)
 
 
@@ -196,7 +200,7 @@ def _predict(args: argparse.Namespace) -> int:
 
     preds = predict(args.input, args.model, args.detector, args.out, layout=args.layout, intrinsics=args.intrinsics,
                     pattern=args.pattern, limit=args.limit, min_score=args.min_score, refine=not args.no_refine,
-                    rest=not args.no_rest)
+                    rest=not args.no_rest, edges=not args.no_edges)
     for key, insts in preds.items():
         print(f"{key}: " + ", ".join(f"{i['category']} {i['score']:.2f} ({len(i['parts'])} parts)" for i in insts))
     return 0
@@ -219,6 +223,7 @@ def _add_predict(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--min-score", type=float, default=0.3, help="detections below this score are not posed")
     p.add_argument("--no-refine", action="store_true", help="no kinematic refinement")
     p.add_argument("--no-rest", action="store_true", help=REST_HELP)
+    p.add_argument("--no-edges", action="store_true", help=EDGES_HELP)
     p.set_defaults(func=_predict)
 
 

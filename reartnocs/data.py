@@ -13,7 +13,11 @@ point cloud of ``M`` points with per-point labels. Frames and units:
   along the labels' ``desk_plane`` normal, x the camera's x axis laid onto the desk, y = z x x),
   so that the network sees every object upright whatever the camera's tilt and roll.
   ``up`` (3,) float32: the desk's unit normal turned towards the camera (:func:`desk_up`), camera
-  frame, whatever the input frame; zeros when the labels have no ``desk_plane``.
+  frame, whatever the input frame; zeros when the labels have no ``desk_plane``. ``edge`` (3,)
+  float32: the horizontal direction of the vertical faces seen in the box (:func:`edge_yaw`,
+  modulo 90 deg), camera frame; zeros without a desk plane. ``frame="desk_edges"``: the desk
+  frame turned about z onto that direction (its x axis along ``edge``), so that a box-like
+  object's sides line up with the input's x and y axes whatever its yaw.
 - ``seg`` (M,) int64: the part label. **0 = background** (desk, other objects, other instances in
   the box, rigid distractors: the labels' ``distractors`` are never training targets, their
   pixels are background points and occluders); **k = 1..K = the part id of the model**, i.e.
@@ -77,7 +81,8 @@ class CropParams:
     ``num_points`` M; ``max_parts`` K; ``jitter`` the box jitter as a fraction of the box size
     (0 = the box as given); ``min_points`` the fewest finite-depth pixels of the instance itself
     in the box for the instance to be used; ``max_depth_m`` drops farther pixels (0 = keep all);
-    ``frame`` the input frame of ``feat``, ``"camera"`` or ``"desk"`` (:func:`input_rotation`).
+    ``frame`` the input frame of ``feat``, ``"camera"``, ``"desk"`` (:func:`input_rotation`) or
+    ``"desk_edges"`` (the desk frame turned onto the crop's :func:`edge_yaw`).
     """
 
     num_points: int = 1024
@@ -88,7 +93,7 @@ class CropParams:
     frame: str = "camera"
 
 
-INPUT_FRAMES = ("camera", "desk")
+INPUT_FRAMES = ("camera", "desk", "desk_edges")
 
 
 def desk_up(labels: dict) -> np.ndarray | None:
@@ -112,7 +117,7 @@ def input_rotation(labels: dict, frame: str) -> np.ndarray:
     """
     if frame == "camera":
         return np.eye(3)
-    if frame != "desk":
+    if frame not in ("desk", "desk_edges"):
         raise ValueError(f"unknown input frame {frame!r} (one of {', '.join(INPUT_FRAMES)})")
     z = desk_up(labels)
     if z is None:
@@ -121,6 +126,48 @@ def input_rotation(labels: dict, frame: str) -> np.ndarray:
     x = ref - (ref @ z) * z
     x /= np.linalg.norm(x)
     return np.stack([x, np.cross(z, x), z])
+
+
+def edge_yaw(depth: np.ndarray, x0: int, y0: int, K: np.ndarray, R_desk_cam: np.ndarray, step: int = 2) -> float:
+    """The turn about the desk normal (radians, in ``[-pi/4, pi/4)``) that lines the desk frame's x
+    axis up with the dominant direction of the vertical faces seen in a depth crop, modulo 90 deg.
+
+    ``depth`` (h, w) metres (0 or NaN: no reading) is the crop of the image whose top-left pixel is
+    ``(x0, y0)``; ``K`` (3, 3) the intrinsics; ``R_desk_cam`` the desk frame (:func:`input_rotation`).
+    Surface normals come from central differences ``step`` pixels apart; each votes with its
+    horizontal direction angle ``theta`` four times over (``exp(4 i theta)``: a cuboid's four side
+    faces vote alike), weighted by the square of its horizontal part, so the desk and lids (normals
+    up) hardly count and no threshold is needed. 0 when nothing votes.
+    """
+    h, w = depth.shape
+    if h <= 2 * step or w <= 2 * step:
+        return 0.0
+    z = np.where(np.isfinite(depth) & (depth > 0), depth, np.nan).astype(np.float64)
+    u = np.arange(x0, x0 + w, dtype=np.float64)[None, :]
+    v = np.arange(y0, y0 + h, dtype=np.float64)[:, None]
+    P = np.stack([(u - K[0, 2]) * z / K[0, 0], (v - K[1, 2]) * z / K[1, 1], z], axis=-1) @ R_desk_cam.T
+    dx = P[step:-step, 2 * step:] - P[step:-step, :-2 * step]
+    dy = P[2 * step:, step:-step] - P[:-2 * step, step:-step]
+    n = np.cross(dx, dy).reshape(-1, 3)
+    n = n[np.isfinite(n).all(1)]
+    norm = np.linalg.norm(n, axis=1)
+    n = n[norm > 0] / norm[norm > 0, None]
+    hx, hy = n[:, 0], n[:, 1]
+    # (hx + i hy)^4 = |h|^4 exp(4 i theta); divided by |h|^2: weight |h|^2.
+    c = hx + 1j * hy
+    h2 = np.abs(c) ** 2
+    keep = h2 > 0
+    s = np.sum(c[keep] ** 4 / h2[keep])
+    if abs(s) == 0:
+        return 0.0
+    yaw = float(np.angle(s)) / 4.0
+    return yaw - np.pi / 2 if yaw >= np.pi / 4 else yaw
+
+
+def yaw_rotation(yaw: float) -> np.ndarray:
+    """(3, 3) the rotation that turns directions by ``-yaw`` about z (a frame turned by ``yaw``)."""
+    c, s = np.cos(yaw), np.sin(yaw)
+    return np.array([[c, s, 0.0], [-s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
 def jitter_box(box: Sequence[float], jitter: float, rng: np.random.Generator, width: int,
@@ -280,8 +327,15 @@ def crop_cloud(sample: Sample, box: Sequence[int], instance_id: int | None, para
     rgb = sample.rgb[V, U].astype(np.float32) / 255.0
     center = xyz.mean(axis=0)
     radius = max(float(np.linalg.norm(xyz - center, axis=1).max()), 1e-6)
-    R_in = input_rotation(sample.labels, params.frame)
     up = desk_up(sample.labels)
+    edge = np.zeros(3)
+    if up is not None:
+        R_desk = input_rotation(sample.labels, "desk")
+        yaw = edge_yaw(z, x0, y0, K, R_desk)
+        edge = R_desk.T @ np.array([np.cos(yaw), np.sin(yaw), 0.0])
+    R_in = input_rotation(sample.labels, "desk" if params.frame == "desk_edges" else params.frame)
+    if params.frame == "desk_edges":
+        R_in = yaw_rotation(yaw) @ R_in
     out = {
         "xyz": xyz.astype(np.float32),
         "feat": np.concatenate([(xyz - center) @ R_in.T / radius, rgb], axis=1).astype(np.float32),
@@ -289,6 +343,7 @@ def crop_cloud(sample: Sample, box: Sequence[int], instance_id: int | None, para
         "radius": np.float32(radius),
         "R_in": R_in.astype(np.float32),
         "up": np.zeros(3, np.float32) if up is None else up.astype(np.float32),
+        "edge": edge.astype(np.float32),
         "pixels": np.stack([U, V], axis=1).astype(np.int32),
         "box": np.asarray([x0, y0, x1, y1], np.int32),
     }
@@ -393,7 +448,7 @@ def count_instances(shards: Iterable[str | Path], max_parts: int | None = None,
     return n
 
 
-TENSOR_KEYS = ("feat", "xyz", "center", "radius", "up", "seg", "nocs", "jtype", "axis", "loc", "part_valid",
+TENSOR_KEYS = ("feat", "xyz", "center", "radius", "up", "edge", "seg", "nocs", "jtype", "axis", "loc", "part_valid",
                "part_jtype", "part_axis", "part_pivot", "part_parent", "gt_R", "gt_t", "gt_s", "gt_extents")
 
 

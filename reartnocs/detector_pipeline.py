@@ -44,14 +44,16 @@ class PoseNet:
     mirror_categories: set[str] | None
     epoch: int
     rest_axes: dict = field(default_factory=dict)   # category -> resting axis (train.rest_axes)
+    edge_tols: dict = field(default_factory=dict)   # category -> edge tolerance, deg (train.edge_tolerances)
 
 
-def load_pose_net(ckpt: str | Path, rest: bool = True) -> PoseNet:
+def load_pose_net(ckpt: str | Path, rest: bool = True, edges: bool = True) -> PoseNet:
     """The network of a ``reartnocs train`` checkpoint with the crop parameters it was trained on
     (no jitter), its mirror-symmetric categories and, with ``rest``, its categories' resting axes
-    (as ``reartnocs eval`` takes them)."""
+    and, with ``edges`` too, their edge tolerances (as ``reartnocs eval`` takes them)."""
     from .train import (
         MIRROR_RATE_MIN,
+        edge_tolerances,
         load_checkpoint,
         mirror_rates,
         model_from_checkpoint,
@@ -68,7 +70,8 @@ def load_pose_net(ckpt: str | Path, rest: bool = True) -> PoseNet:
         if rates is not None:
             cats = {c for c, r in rates.items() if r >= MIRROR_RATE_MIN}
     return PoseNet(lambda clouds: predict_clouds(model, clouds), CropParams(**{**state["crop"], "jitter": 0.0}),
-                   mirror, cats, state["epoch"], rest_axes(state) if rest else {})
+                   mirror, cats, state["epoch"], rest_axes(state) if rest else {},
+                   edge_tolerances(state) if rest and edges else {})
 
 
 def match_detections(dets: Sequence[dict], instances: Sequence[dict], iou: float = 0.5) -> list[dict | None]:
@@ -120,7 +123,8 @@ def pose_unlabelled(net: PoseNet, items: Sequence[tuple[Sample, dict, dict]], re
     for (_, inst, cloud), p in zip(items, outs, strict=True):
         mirror = net.mirror and (net.mirror_categories is None or inst["category"] in net.mirror_categories)
         res.append((instance_prediction(inst, cloud, p, refine=refine, score=inst["score"], mirror=mirror,
-                                        rest_axis=net.rest_axes.get(inst["category"])), p))
+                                        rest_axis=net.rest_axes.get(inst["category"]),
+                                        edge_tol_deg=net.edge_tols.get(inst["category"])), p))
     return res
 
 
@@ -139,7 +143,8 @@ def _flush(acc, net: PoseNet, queues: dict[bool, list[tuple]], refine: bool, bat
 
 def evaluate_detected(ckpt: str | Path, detector: str | Path | LoadedDetector, data: Sequence[str | Path],
                       out: str | Path | None = None, refine: bool = True, limit: int = 0, batch_size: int = 16,
-                      min_score: float = 0.3, progress: bool = True, seed: int = 0, rest: bool = True) -> dict:
+                      min_score: float = 0.3, progress: bool = True, seed: int = 0, rest: bool = True,
+                      edges: bool = True) -> dict:
     """``reartnocs eval --boxes detected`` (module doc): the report of
     ``train.evaluate_checkpoint`` (``boxes: "detected"``) plus, per dataset, ``detection`` (the
     detector's AP at IoU 0.5 per category on all its detections). ``limit``: images per dataset.
@@ -151,18 +156,19 @@ def evaluate_detected(ckpt: str | Path, detector: str | Path | LoadedDetector, d
 
     from .train import _EvalAccumulator, add_dataset_result
 
-    net = load_pose_net(ckpt, rest)
+    net = load_pose_net(ckpt, rest, edges)
     det = load_detector(detector) if isinstance(detector, str | Path) else detector
     outdir = Path(out) if out else None
     name = str(detector) if isinstance(detector, str | Path) else type(detector).__name__
     report: dict = {"checkpoint": str(ckpt), "detector": name, "boxes": "detected", "min_score": min_score,
                     "epoch": net.epoch, "datasets": {},
                     "mirror_categories": None if net.mirror_categories is None else sorted(net.mirror_categories),
-                    "rest_axes": {c: a.tolist() for c, a in sorted(net.rest_axes.items())}}
+                    "rest_axes": {c: a.tolist() for c, a in sorted(net.rest_axes.items())},
+                    "edge_tolerances_deg": dict(sorted(net.edge_tols.items()))}
     rng = np.random.default_rng(seed)
     for folder in data:
         acc = _EvalAccumulator(refine=refine, mirror=net.mirror, mirror_categories=net.mirror_categories,
-                               rest_axes=net.rest_axes)
+                               rest_axes=net.rest_axes, edge_tols=net.edge_tols)
         all_dets: dict[str, list[dict]] = {}
         queues: dict[bool, list[tuple]] = {True: [], False: []}   # labelled crops, unlabelled ones
         for sample, dets in detect_dataset(det, [folder], limit=limit, progress=progress):
@@ -231,19 +237,19 @@ def input_samples(path: str | Path, layout: str = "reart", intrinsics: str | Non
 
 def predict(path: str | Path, ckpt: str | Path, detector: str | Path, out: str | Path, layout: str = "reart",
             intrinsics: str | None = None, pattern: str | None = None, limit: int = 0, min_score: float = 0.3,
-            refine: bool = True, seed: int = 0, rest: bool = True) -> dict[str, list[dict]]:
+            refine: bool = True, seed: int = 0, rest: bool = True, edges: bool = True) -> dict[str, list[dict]]:
     """``reartnocs predict`` (module doc): writes the folder ``out`` (atomically) with
     ``predictions.jsonl`` and ``overlay_KEY.png`` per frame; returns the predictions by key."""
     from reart_data.evaluate import save_predictions
     from reart_data.image_io import save_color
     from reart_data.io import atomic_folder
 
-    net = load_pose_net(ckpt, rest)
+    net = load_pose_net(ckpt, rest, edges)
     det: LoadedDetector = load_detector(detector)
     rng = np.random.default_rng(seed)
     preds: dict[str, list[dict]] = {}
     with atomic_folder(out) as tmp:
-        for n, sample in enumerate(input_samples(path, layout, intrinsics, pattern, net.crop.frame == "desk")):
+        for n, sample in enumerate(input_samples(path, layout, intrinsics, pattern, net.crop.frame != "camera")):
             if limit and n >= limit:
                 break
             dets = [d for d in det.detect([sample_frame(sample)])[0] if d["score"] >= min_score]

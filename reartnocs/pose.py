@@ -152,6 +152,37 @@ class Rest:
     part: int
     axis: np.ndarray
     up: np.ndarray
+    edge: np.ndarray | None = None   # (3,) the seen vertical faces' horizontal direction (camera frame)
+    edge_tol_deg: float = 0.0        # how far the root's faces may turn from ``edge`` (mod 90 deg)
+
+
+UPRIGHT_DEG = 5.0   # a root within this of its resting axis stands upright (the finest threshold scored)
+
+
+def turned_to_edges(poses: dict[int, Similarity], rest: Rest) -> dict[int, Similarity]:
+    """The instance turned about the desk normal so that the root's side faces line up with the
+    vertical faces seen in the depth (``rest.edge``, modulo 90 deg), when the root stands upright
+    (within :data:`UPRIGHT_DEG` of ``rest.axis``) and its side faces are more than
+    ``rest.edge_tol_deg`` off; else ``poses`` unchanged.
+
+    The root's side direction is its NPCS axis most nearly perpendicular to ``rest.axis``. Every
+    part turns alike, each about its own NPCS centre: the rotations between parts are kept and
+    each part's centre stays where its points put it. The turn ignores the NOCS (they disagree with
+    it), which is why it is used only beyond the edge direction's own spread in the labels
+    (:func:`reartnocs.train.edge_tolerances`)."""
+    root = poses.get(rest.part)
+    if root is None or rest.edge is None or np.linalg.norm(rest.edge) < 0.5:
+        return poses
+    up = rest.up / np.linalg.norm(rest.up)
+    if vector_angle_deg(root.R @ rest.axis, up) > UPRIGHT_DEG:
+        return poses
+    side = root.R @ np.eye(3)[int(np.argmin(np.abs(rest.axis)))]
+    phi = float(np.arctan2(up @ np.cross(rest.edge, side), rest.edge @ side))
+    phi = (phi + np.pi / 4) % (np.pi / 2) - np.pi / 4    # nearest of the four face directions
+    if abs(np.degrees(phi)) <= rest.edge_tol_deg:
+        return poses
+    D = Rotation.from_rotvec(-phi * up).as_matrix()
+    return {k: Similarity(D @ q.R, D @ (q.t - q.center()) + q.center(), q.s) for k, q in poses.items()}
 
 
 def turned_upright(pose: Similarity, fit_nocs: np.ndarray, fit_pts: np.ndarray, rest: Rest) -> Similarity:
@@ -326,7 +357,8 @@ def estimate_parts(xyz: np.ndarray, seg: np.ndarray, nocs: np.ndarray, jtype_pro
                    parents: dict[int, int] | None = None, min_points: int = 16, refine: bool = True,
                    weight: float = 10.0, rng: np.random.Generator | int | None = 0,
                    threshold_frac: float = 0.05, mirror: bool = False, up: np.ndarray | None = None,
-                   rest_axis: np.ndarray | None = None) -> dict[int, PartEstimate]:
+                   rest_axis: np.ndarray | None = None, edge: np.ndarray | None = None,
+                   edge_tol_deg: float | None = None) -> dict[int, PartEstimate]:
     """Part poses and joints of one instance from per-point predictions (or labels).
 
     ``xyz`` (M, 3) camera points (metres); ``seg`` (M,) part labels (0 background); ``nocs`` (M, 3)
@@ -347,7 +379,11 @@ def estimate_parts(xyz: np.ndarray, seg: np.ndarray, nocs: np.ndarray, jtype_pro
     (:func:`reartnocs.train.rest_axes`): the refinement turns the root upright and keeps it so
     (:class:`Rest`), unless that contradicts its points (:func:`refine_checked`; nothing is turned
     without ``refine``). The root is the part with the most points among the tree's roots
-    predicted fixed (all roots when none is).
+    predicted fixed (all roots when none is). ``edge`` (3,) the horizontal direction of the
+    vertical faces seen in the crop (camera frame, modulo 90 deg; :func:`reartnocs.data.edge_yaw`)
+    and ``edge_tol_deg`` the category's tolerance (:func:`reartnocs.train.edge_tolerances`): an
+    upright root whose side faces turn farther than that from it is turned onto it with its
+    parts (:func:`turned_to_edges`).
     """
     rng = np.random.default_rng(rng)
     ransac = _ransac_parts(xyz, seg, nocs, min_points, rng, threshold_frac)
@@ -392,9 +428,14 @@ def estimate_parts(xyz: np.ndarray, seg: np.ndarray, nocs: np.ndarray, jtype_pro
     if up is not None and rest_axis is not None and np.linalg.norm(up) > 0.5 and roots:
         root = max([k for k in roots if est[k].jtype == 0] or roots, key=lambda k: est[k].points)
         a = np.asarray(rest_axis, float)
-        rest = Rest(root, mirror_vectors(a) if mirrored else a, np.asarray(up, float))
+        use_edge = edge is not None and edge_tol_deg is not None
+        rest = Rest(root, mirror_vectors(a) if mirrored else a, np.asarray(up, float),
+                    np.asarray(edge, float) if use_edge else None, float(edge_tol_deg) if use_edge else 0.0)
     if refine and fits:
-        for k, pose in refine_checked(fits, joints, weight=weight, rest=rest).items():
+        poses = refine_checked(fits, joints, weight=weight, rest=rest)
+        if rest is not None:
+            poses = turned_to_edges(poses, rest)
+        for k, pose in poses.items():
             est[k].pose = pose
     for k, e in est.items():
         if k in u_nocs:

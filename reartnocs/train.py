@@ -74,6 +74,13 @@ MIRROR_RATE_MIN = 0.1
 # off by model and by blade, do not rest on a fixed axis and are left alone.
 REST_TILT_DEG = 3.0
 REST_SHARE_MIN = 0.9
+# The vertical faces seen in a crop give an upright body's yaw modulo 90 deg (data.edge_yaw). A
+# category whose labelled upright roots have their side faces within EDGE_SPREAD_MAX_DEG of that
+# direction in 90 % of its validation instances (the spread: box, drawer, stapler, cutter 1-9 deg;
+# the flat scissors ~40) has its poses turned onto it where they are farther off than that spread
+# (pose.turned_to_edges). The cap is the coarsest rotation threshold scored: a direction off by more
+# than that in a tenth of the instances cannot be expected to give poses within it.
+EDGE_SPREAD_MAX_DEG = 10.0
 LR_SCHEDULES = ("step", "cosine")
 
 
@@ -248,21 +255,39 @@ class RestTally:
 
     def __init__(self) -> None:
         self.ups: dict[str, list[np.ndarray]] = {}
+        self.edges: dict[str, list[float]] = {}
 
     def add(self, categories: Sequence[str], up: np.ndarray, gt_R: np.ndarray, parent: np.ndarray,
-            valid: np.ndarray) -> None:
+            valid: np.ndarray, edge: np.ndarray | None = None) -> None:
         """One batch: ``up`` (B, 3) camera frame (zeros: no desk plane), ``gt_R`` (B, K+1, 3, 3),
-        ``parent`` (B, K+1), ``valid`` (B, K+1) as in the crops (:mod:`reartnocs.data`)."""
+        ``parent`` (B, K+1), ``valid`` (B, K+1), ``edge`` (B, 3) as in the crops (:mod:`reartnocs.data`).
+        With ``edge``, an upright root's side-face error is kept too (:meth:`result`)."""
         for b, cat in enumerate(categories):
             roots = np.flatnonzero(np.asarray(valid[b], bool) & (np.asarray(parent[b]) == 0))
             roots = roots[roots > 0]
-            if len(roots) and np.linalg.norm(up[b]) > 0.5:
-                self.ups.setdefault(cat, []).append(np.asarray(gt_R[b][roots[0]], float).T @ up[b])
+            if not len(roots) or np.linalg.norm(up[b]) < 0.5:
+                continue
+            R = np.asarray(gt_R[b][roots[0]], float)
+            u = np.asarray(up[b], float)
+            self.ups.setdefault(cat, []).append(R.T @ u)
+            if edge is None or np.linalg.norm(edge[b]) < 0.5:
+                continue
+            a = R.T @ u
+            i = int(np.argmax(np.abs(a)))
+            if np.degrees(np.arccos(min(abs(a[i]), 1.0))) > REST_TILT_DEG:
+                continue   # not upright on an NPCS axis: its sides are not vertical faces
+            side = R @ np.eye(3)[(i + 1) % 3]
+            e = np.asarray(edge[b], float)
+            phi = np.arctan2(u @ np.cross(e, side), e @ side)
+            self.edges.setdefault(cat, []).append(abs(np.degrees((phi + np.pi / 4) % (np.pi / 2) - np.pi / 4)))
 
     def result(self) -> dict[str, dict]:
         """Per category ``{"axis": [x, y, z] | None, "share": s, "n": n}``: the signed NPCS axis
         nearest the up direction most often, the share of instances within
-        :data:`REST_TILT_DEG` of it, and ``axis`` None below :data:`REST_SHARE_MIN`."""
+        :data:`REST_TILT_DEG` of it, and ``axis`` None below :data:`REST_SHARE_MIN`; with edges,
+        ``edge_spread_deg`` the 90th percentile of how far upright roots' side faces turn from the
+        crops' ``edge`` (modulo 90 deg) and ``edge_tol_deg`` that spread, None above
+        :data:`EDGE_SPREAD_MAX_DEG`."""
         out = {}
         cos = np.cos(np.radians(REST_TILT_DEG))
         for cat, ups in sorted(self.ups.items()):
@@ -273,6 +298,10 @@ class RestTally:
             i = int(np.argmax(shares))
             out[cat] = {"axis": axes[i].tolist() if shares[i] >= REST_SHARE_MIN else None,
                         "share": round(float(shares[i]), 4), "n": len(d)}
+            if cat in self.edges:
+                spread = float(np.quantile(self.edges[cat], 0.9))
+                out[cat]["edge_spread_deg"] = round(spread, 3)
+                out[cat]["edge_tol_deg"] = round(spread, 3) if spread <= EDGE_SPREAD_MAX_DEG else None
         return out
 
 
@@ -293,7 +322,7 @@ def validation_loss(model: ReArtNOCS, cfg: Config, device: torch.device, max_bat
         if i >= max_batches:
             break
         rest.add(batch["category"], batch["up"].numpy(), batch["gt_R"].numpy(), batch["part_parent"].numpy(),
-                 batch["part_valid"].numpy())
+                 batch["part_valid"].numpy(), batch["edge"].numpy())
         batch = _batch_to(batch, device)
         info: dict = {}
         total, terms = reart_loss(model(batch["feat"]), batch, tuple(cfg.train.weights), cfg.model.mirror_nocs,
@@ -409,18 +438,20 @@ def predict_clouds(model: ReArtNOCS, clouds: Sequence[dict]) -> list[dict[str, n
 
 def instance_prediction(inst: dict, cloud: dict, pred: dict, refine: bool = True, score: float = 1.0,
                         rng: np.random.Generator | int | None = 0, mirror: bool = False,
-                        rest_axis: np.ndarray | None = None) -> dict:
+                        rest_axis: np.ndarray | None = None, edge_tol_deg: float | None = None) -> dict:
     """One instance in the prediction format of ``reart_data.evaluate`` (poses in the camera frame,
     metres): parts with ``part_id``, ``nocs_pose``, ``nocs_extents`` (from the NOCS of the
     part's points), ``score`` (instance score x inlier share x mean class confidence); joints with
     ``child``, ``type``, ``axis``, ``origin``. ``mirror``: the network's NOCS is handedness-free
     (``model.mirror_nocs``). ``rest_axis``: the category's resting axis (:func:`rest_axes`); the
-    root is kept upright on the crop's desk (``cloud["up"]``)."""
-    up = cloud.get("up")
+    root is kept upright on the crop's desk (``cloud["up"]``); ``edge_tol_deg``: the category's edge
+    tolerance (:func:`edge_tolerances`); the upright root is turned onto the crop's ``edge``."""
+    up, edge = cloud.get("up"), cloud.get("edge")
     est = estimate_parts(cloud["xyz"].astype(float), pred["seg"], pred["nocs"].astype(float),
                          pred["jtype_prob"], pred["axis"].astype(float), pred["loc"].astype(float),
                          refine=refine, rng=rng, mirror=mirror,
-                         up=None if up is None else np.asarray(up, float), rest_axis=rest_axis)
+                         up=None if up is None else np.asarray(up, float), rest_axis=rest_axis,
+                         edge=None if edge is None else np.asarray(edge, float), edge_tol_deg=edge_tol_deg)
     parts, joints = [], []
     for k, e in sorted(est.items()):
         m = pred["seg"] == k
@@ -448,6 +479,7 @@ class _EvalAccumulator:
     mirror: bool = False
     mirror_categories: set[str] | None = None   # None: every category may be mirrored
     rest_axes: dict = field(default_factory=dict)   # category -> resting axis (rest_axes)
+    edge_tols: dict = field(default_factory=dict)   # category -> edge tolerance, deg (edge_tolerances)
     preds: dict = field(default_factory=dict)
     rows: list = field(default_factory=list)
     seg_ok: int = 0
@@ -472,7 +504,8 @@ class _EvalAccumulator:
             mirror = self.mirror and (self.mirror_categories is None or inst.get("category") in self.mirror_categories)
             pi = instance_prediction(inst, cloud, p, refine=self.refine, score=float(inst.get("score", 1.0)),
                                      mirror=mirror,   # a detection's score; labels have none
-                                     rest_axis=self.rest_axes.get(inst.get("category")))
+                                     rest_axis=self.rest_axes.get(inst.get("category")),
+                                     edge_tol_deg=self.edge_tols.get(inst.get("category")))
             self.preds.setdefault(sample.key, []).append(pi)
             by_id = {q["part_id"]: q for q in pi["parts"]}
             jt = {j["child"]: j for j in pi["joints"]}
@@ -516,28 +549,52 @@ def mirror_rates(state: dict, model: ReArtNOCS) -> dict[str, float] | None:
     return val.get("mirror_rate")
 
 
+def _rest_tally(state: dict, need: str) -> dict[str, dict] | None:
+    """The last epoch's :class:`RestTally` result from the checkpoint's history when its rows hold
+    ``need``, else measured now on the labels of its config's ``data.val``; None when neither is."""
+    rest = next((row["val"]["rest"] for row in reversed(state.get("history", []))
+                 if row.get("val", {}).get("rest")), None)
+    if rest is not None and all(need in r for r in rest.values()):
+        return rest
+    cfg = _build(Config, state["config"], "", Path("checkpoint config"))
+    if not cfg.data.val or not all(Path(p).exists() for p in cfg.data.val):
+        return None
+    tally = RestTally()
+    ds = ShardInstances(dataset_shards(cfg.data.val), CropParams(**state["crop"]), seed=cfg.train.seed,
+                        shuffle=False)
+    n = cfg.train.val_batches * cfg.train.batch_size
+    keys = ("up", "gt_R", "part_parent", "part_valid", "edge")
+    for i, c in enumerate(ds):
+        if i >= n:
+            break
+        tally.add([c["category"]], *(np.asarray(c[k])[None] for k in keys))
+    return tally.result()
+
+
 def rest_axes(state: dict) -> dict[str, np.ndarray]:
     """Per category resting upright (:class:`RestTally`), its root's NPCS resting axis: from the
     last epoch's validation in the checkpoint's history, or measured now on the labels of its
     config's ``data.val`` when that is at hand; empty when neither is (no category is kept upright)."""
-    rest = next((row["val"]["rest"] for row in reversed(state.get("history", []))
-                 if row.get("val", {}).get("rest")), None)
+    rest = _rest_tally(state, "axis")
     if rest is None:
-        cfg = _build(Config, state["config"], "", Path("checkpoint config"))
-        if not cfg.data.val or not all(Path(p).exists() for p in cfg.data.val):
-            log.warning("the checkpoint has no resting axes and its validation data is not at hand: "
-                        "no category is kept upright")
-            return {}
-        tally = RestTally()
-        ds = ShardInstances(dataset_shards(cfg.data.val), CropParams(**state["crop"]), seed=cfg.train.seed,
-                            shuffle=False)
-        n = cfg.train.val_batches * cfg.train.batch_size
-        for i, c in enumerate(ds):
-            if i >= n:
-                break
-            tally.add([c["category"]], *(np.asarray(c[k])[None] for k in ("up", "gt_R", "part_parent", "part_valid")))
-        rest = tally.result()
+        log.warning("the checkpoint has no resting axes and its validation data is not at hand: "
+                    "no category is kept upright")
+        return {}
     return {c: np.asarray(r["axis"], float) for c, r in rest.items() if r["axis"] is not None}
+
+
+def edge_tolerances(state: dict) -> dict[str, float]:
+    """Per category resting upright whose side faces follow the crops' edges (:class:`RestTally`,
+    :data:`EDGE_SPREAD_MAX_DEG`), the tolerance in degrees beyond which its poses are turned onto
+    them (:func:`reartnocs.pose.turned_to_edges`); as :func:`rest_axes`, from the history or the
+    validation labels, empty when neither is at hand."""
+    rest = _rest_tally(state, "edge_tol_deg")
+    if rest is None:
+        log.warning("the checkpoint has no edge tolerances and its validation data is not at hand: "
+                    "no pose is turned onto the edges seen")
+        return {}
+    axes = rest_axes(state)
+    return {c: float(r["edge_tol_deg"]) for c, r in rest.items() if r.get("edge_tol_deg") is not None and c in axes}
 
 
 def oracle_outputs(clouds: Sequence[dict]) -> list[dict[str, np.ndarray]]:
@@ -553,7 +610,7 @@ def evaluate_checkpoint(ckpt: str | Path | None, data: Sequence[str | Path], out
                         jitter: float = 0.0, refine: bool = True, limit: int = 0, batch_size: int = 16,
                         models: set[str] | None = None, exclude: set[str] | None = None,
                         progress: bool = True, seed: int = 0, crop: CropParams | None = None,
-                        rest: bool = True) -> dict:
+                        rest: bool = True, edges: bool = True) -> dict:
     """Predict every labelled instance of ``data`` (ground-truth boxes, jittered by ``jitter``),
     recover part poses, and score them: simple per-part errors here (median rotation error in
     degrees, translation error of the part centre in cm, accuracy at 5 deg 5 cm / 10 deg 10 cm,
@@ -561,10 +618,11 @@ def evaluate_checkpoint(ckpt: str | Path | None, data: Sequence[str | Path], out
     ``reart_data.evaluate`` per dataset folder. With ``out``, writes ``predictions_NAME.jsonl`` per
     dataset and ``report.json`` there. ``ckpt`` None: the oracle (:func:`oracle_outputs`) on crops
     made with ``crop`` (default :class:`CropParams`), never kept upright. ``rest``: keep the roots
-    of the categories that rest upright upright (:func:`rest_axes`)."""
+    of the categories that rest upright upright (:func:`rest_axes`); ``edges``: and turn them onto
+    the vertical faces seen (:func:`edge_tolerances`)."""
     from tqdm import tqdm
 
-    mirror_cats, axes = None, {}
+    mirror_cats, axes, tols = None, {}, {}
     if ckpt is None:
         predict, mirror, epoch = oracle_outputs, False, None
         crop = dataclasses.replace(crop or CropParams(), jitter=jitter)
@@ -581,12 +639,15 @@ def evaluate_checkpoint(ckpt: str | Path | None, data: Sequence[str | Path], out
                 log.info("mirror-symmetric categories (share of mirrored validation instances): %s",
                          ", ".join(f"{c} {r:.2f}" for c, r in sorted(rates.items())))
         axes = rest_axes(state) if rest else {}
+        tols = edge_tolerances(state) if rest and edges else {}
     outdir = Path(out) if out else None
     report: dict = {"checkpoint": "oracle" if ckpt is None else str(ckpt), "epoch": epoch, "datasets": {},
                     "mirror_categories": None if mirror_cats is None else sorted(mirror_cats),
-                    "rest_axes": {c: a.tolist() for c, a in sorted(axes.items())}}
+                    "rest_axes": {c: a.tolist() for c, a in sorted(axes.items())},
+                    "edge_tolerances_deg": dict(sorted(tols.items()))}
     for folder in data:
-        acc = _EvalAccumulator(refine=refine, mirror=mirror, mirror_categories=mirror_cats, rest_axes=axes)
+        acc = _EvalAccumulator(refine=refine, mirror=mirror, mirror_categories=mirror_cats, rest_axes=axes,
+                               edge_tols=tols)
         batch: list[tuple] = []
         it = tqdm(eval_instances([folder], crop, seed=seed, models=models, exclude=exclude),
                   desc=f"eval {Path(folder).name}", unit="inst", disable=not progress)

@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 import torch
 
+from reart_data.metrics import rotation_error_deg
 from reartnocs.data import CropParams, eval_instances
 from reartnocs.pose import (
     JointConstraint,
@@ -438,6 +439,67 @@ def test_resting_root_is_kept_upright_against_tilted_nocs(toy):
     assert min(free_t) > 5.0 and max(rest_t) < 0.5
 
 
+def _side_error_deg(c: dict, k: int) -> float:
+    """How far part ``k``'s NPCS side axes turn from the crop's ``edge`` about the desk normal,
+    modulo 90 deg (the root stands on NPCS z)."""
+    side = c["gt_R"][k].astype(float)[:, 0]
+    e, up = c["edge"].astype(float), c["up"].astype(float)
+    phi = np.arctan2(up @ np.cross(e, side), e @ side)
+    return abs(float(np.degrees((phi + np.pi / 4) % (np.pi / 2) - np.pi / 4)))
+
+
+def test_edges_follow_the_side_faces_of_box_like_models(toy):
+    """The crops' ``edge`` (the vertical faces seen, data.edge_yaw) lies along the sides of the
+    box-like models' bodies (the storage furniture, the box: NPCS x or y, modulo 90 deg) within
+    3 deg; ``frame="desk_edges"`` turns the desk frame onto it (input x = edge, z = up)."""
+    errs = []
+    for params in (CropParams(num_points=512), CropParams(num_points=512, frame="desk_edges")):
+        for _, inst, c in eval_instances([toy], params):
+            e, up = c["edge"].astype(float), c["up"].astype(float)
+            assert abs(np.linalg.norm(e) - 1) < 1e-5 and abs(e @ up) < 1e-5   # horizontal, unit
+            if params.frame == "desk_edges":
+                R = c["R_in"].astype(float)
+                assert np.allclose(R[0], e, atol=1e-5) and np.allclose(R[2], up, atol=1e-5)
+                continue
+            root = next(k for k in range(1, len(c["part_valid"])) if c["part_valid"][k] and not c["part_parent"][k])
+            if inst["model_id"].split("_")[0] in ("storagefurniture", "box") and (c["seg"] == root).sum() > 200:
+                errs.append(_side_error_deg(c, root))
+    log.info("box-like bodies' side faces from the crops' edges (deg): %s", np.round(errs, 2))
+    assert len(errs) >= 3 and max(errs) < 3.0
+
+
+def test_upright_root_turned_onto_the_edges_keeps_its_joints(toy):
+    """Poses turned 20 deg about the desk normal from the truth (a network wrong about the yaw):
+    turned_to_edges brings a box-like root back within 3 deg of its truth with every part turned
+    alike (relative rotations kept) about its own centre (kept); a turn within the tolerance, a
+    root lying on its side (wrong resting axis) or no edge leave the poses as they are."""
+    from scipy.spatial.transform import Rotation
+
+    from reartnocs.pose import Rest, turned_to_edges
+
+    n = 0
+    for _, inst, c in eval_instances([toy], CropParams(num_points=512)):
+        root = next(k for k in range(1, len(c["part_valid"])) if c["part_valid"][k] and not c["part_parent"][k])
+        if inst["model_id"].split("_")[0] not in ("storagefurniture", "box") or (c["seg"] == root).sum() < 200:
+            continue
+        up, edge = c["up"].astype(float), c["edge"].astype(float)
+        gt = {k: gt_pose(c, k) for k in range(1, len(c["part_valid"])) if c["part_valid"][k]}
+        centre = gt[root].center()
+        D = Rotation.from_rotvec(np.radians(20.0) * up).as_matrix()
+        wrong = {k: Similarity(D @ q.R, D @ (q.t - centre) + centre, q.s) for k, q in gt.items()}
+        rest = Rest(root, np.array([0.0, 0, 1]), up, edge, 5.0)
+        fixed = turned_to_edges(wrong, rest)
+        assert rotation_error_deg(fixed[root].R, gt[root].R) < 3.0
+        for k in gt:   # every part turned with the root about its own centre
+            assert np.allclose(fixed[root].R.T @ fixed[k].R, wrong[root].R.T @ wrong[k].R, atol=1e-9)
+            assert np.allclose(fixed[k].center(), wrong[k].center(), atol=1e-9)
+        z, x = np.array([0.0, 0, 1]), np.array([1.0, 0, 0])
+        for same in (Rest(root, z, up, edge, 25.0), Rest(root, x, up, edge, 5.0), Rest(root, z, up, None, 5.0)):
+            assert turned_to_edges(wrong, same) is wrong
+        n += 1
+    assert n >= 3
+
+
 def test_oracle_predictions_score_every_found_part_in_reart_data_evaluate(toy, tmp_path):
     """Labels in place of the network's outputs (``reartnocs oracle``), through the whole inference
     path (RANSAC, guessed kinematic tree, checked refinement, prediction format) into
@@ -682,4 +744,8 @@ def test_every_documented_command_runs(toy, tmp_path):
         seen.add(argv[0])
     assert seen >= {"make_assets", "train", "eval", "oracle"}, seen
     assert (out / "runs" / "assets_steps" / "eval" / "report.json").is_file()
-    assert (out / "runs" / "assets_steps" / "eval_norest" / "report.json").is_file()
+    for name in ("eval_norest", "eval_noedges"):
+        assert (out / "runs" / "assets_steps" / name / "report.json").is_file()
+    report = json.loads((out / "runs" / "assets_steps" / "eval" / "report.json").read_text())
+    assert "edge_tolerances_deg" in report and not json.loads(
+        (out / "runs" / "assets_steps" / "eval_noedges" / "report.json").read_text())["edge_tolerances_deg"]
