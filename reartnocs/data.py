@@ -15,9 +15,7 @@ point cloud of ``M`` points with per-point labels. Frames and units:
   ``up`` (3,) float32: the desk's unit normal turned towards the camera (:func:`desk_up`), camera
   frame, whatever the input frame; zeros when the labels have no ``desk_plane``. ``edge`` (3,)
   float32: the horizontal direction of the vertical faces seen in the box (:func:`edge_yaw`,
-  modulo 90 deg), camera frame; zeros without a desk plane. ``frame="desk_edges"``: the desk
-  frame turned about z onto that direction (its x axis along ``edge``), so that a box-like
-  object's sides line up with the input's x and y axes whatever its yaw.
+  modulo 90 deg), camera frame; zeros without a desk plane.
 - ``seg`` (M,) int64: the part label. **0 = background** (desk, other objects, other instances in
   the box, rigid distractors: the labels' ``distractors`` are never training targets, their
   pixels are background points and occluders); **k = 1..K = the part id of the model**, i.e.
@@ -81,8 +79,7 @@ class CropParams:
     ``num_points`` M; ``max_parts`` K; ``jitter`` the box jitter as a fraction of the box size
     (0 = the box as given); ``min_points`` the fewest finite-depth pixels of the instance itself
     in the box for the instance to be used; ``max_depth_m`` drops farther pixels (0 = keep all);
-    ``frame`` the input frame of ``feat``, ``"camera"``, ``"desk"`` (:func:`input_rotation`) or
-    ``"desk_edges"`` (the desk frame turned onto the crop's :func:`edge_yaw`).
+    ``frame`` the input frame of ``feat``, ``"camera"`` or ``"desk"`` (:func:`input_rotation`).
     """
 
     num_points: int = 1024
@@ -93,7 +90,7 @@ class CropParams:
     frame: str = "camera"
 
 
-INPUT_FRAMES = ("camera", "desk", "desk_edges")
+INPUT_FRAMES = ("camera", "desk")
 
 
 def desk_up(labels: dict) -> np.ndarray | None:
@@ -117,7 +114,7 @@ def input_rotation(labels: dict, frame: str) -> np.ndarray:
     """
     if frame == "camera":
         return np.eye(3)
-    if frame not in ("desk", "desk_edges"):
+    if frame != "desk":
         raise ValueError(f"unknown input frame {frame!r} (one of {', '.join(INPUT_FRAMES)})")
     z = desk_up(labels)
     if z is None:
@@ -162,12 +159,6 @@ def edge_yaw(depth: np.ndarray, x0: int, y0: int, K: np.ndarray, R_desk_cam: np.
         return 0.0
     yaw = float(np.angle(s)) / 4.0
     return yaw - np.pi / 2 if yaw >= np.pi / 4 else yaw
-
-
-def yaw_rotation(yaw: float) -> np.ndarray:
-    """(3, 3) the rotation that turns directions by ``-yaw`` about z (a frame turned by ``yaw``)."""
-    c, s = np.cos(yaw), np.sin(yaw)
-    return np.array([[c, s, 0.0], [-s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
 def jitter_box(box: Sequence[float], jitter: float, rng: np.random.Generator, width: int,
@@ -333,9 +324,7 @@ def crop_cloud(sample: Sample, box: Sequence[int], instance_id: int | None, para
         R_desk = input_rotation(sample.labels, "desk")
         yaw = edge_yaw(z, x0, y0, K, R_desk)
         edge = R_desk.T @ np.array([np.cos(yaw), np.sin(yaw), 0.0])
-    R_in = input_rotation(sample.labels, "desk" if params.frame == "desk_edges" else params.frame)
-    if params.frame == "desk_edges":
-        R_in = yaw_rotation(yaw) @ R_in
+    R_in = input_rotation(sample.labels, params.frame)
     out = {
         "xyz": xyz.astype(np.float32),
         "feat": np.concatenate([(xyz - center) @ R_in.T / radius, rgb], axis=1).astype(np.float32),

@@ -451,19 +451,14 @@ def _side_error_deg(c: dict, k: int) -> float:
 def test_edges_follow_the_side_faces_of_box_like_models(toy):
     """The crops' ``edge`` (the vertical faces seen, data.edge_yaw) lies along the sides of the
     box-like models' bodies (the storage furniture, the box: NPCS x or y, modulo 90 deg) within
-    3 deg; ``frame="desk_edges"`` turns the desk frame onto it (input x = edge, z = up)."""
+    3 deg."""
     errs = []
-    for params in (CropParams(num_points=512), CropParams(num_points=512, frame="desk_edges")):
-        for _, inst, c in eval_instances([toy], params):
-            e, up = c["edge"].astype(float), c["up"].astype(float)
-            assert abs(np.linalg.norm(e) - 1) < 1e-5 and abs(e @ up) < 1e-5   # horizontal, unit
-            if params.frame == "desk_edges":
-                R = c["R_in"].astype(float)
-                assert np.allclose(R[0], e, atol=1e-5) and np.allclose(R[2], up, atol=1e-5)
-                continue
-            root = next(k for k in range(1, len(c["part_valid"])) if c["part_valid"][k] and not c["part_parent"][k])
-            if inst["model_id"].split("_")[0] in ("storagefurniture", "box") and (c["seg"] == root).sum() > 200:
-                errs.append(_side_error_deg(c, root))
+    for _, inst, c in eval_instances([toy], CropParams(num_points=512)):
+        e, up = c["edge"].astype(float), c["up"].astype(float)
+        assert abs(np.linalg.norm(e) - 1) < 1e-5 and abs(e @ up) < 1e-5   # horizontal, unit
+        root = next(k for k in range(1, len(c["part_valid"])) if c["part_valid"][k] and not c["part_parent"][k])
+        if inst["model_id"].split("_")[0] in ("storagefurniture", "box") and (c["seg"] == root).sum() > 200:
+            errs.append(_side_error_deg(c, root))
     log.info("box-like bodies' side faces from the crops' edges (deg): %s", np.round(errs, 2))
     assert len(errs) >= 3 and max(errs) < 3.0
 
