@@ -9,7 +9,7 @@ TEST_WORKERS ?= auto   # pytest-xdist processes (auto: one per core; 0 runs the 
 OUT ?= $(if $(BACKGROUNDS),out/demo-$(notdir $(abspath $(BACKGROUNDS))),out/demo)
 export REART_REAL_DATA ?= $(if $(wildcard $(REAL)),$(REAL),)
 
-.PHONY: setup demo test bench lint clean
+.PHONY: setup demo test bench bench-blender-env lint clean
 
 setup: $(STAMP)
 
@@ -30,6 +30,11 @@ bench: $(STAMP)
 	$(PY) bench/render.py --platforms egl,osmesa
 	$(PY) bench/sample.py
 	$(PY) bench/generate.py
+
+# Optional: bench/generate.py's Cycles comparison runs bpy 5.0.1 (Python 3.11, numpy<2) from its own
+# environment, .venv-blender/ (~400 MB download, ~1 GB); not part of setup, test, demo or CI.
+bench-blender-env:
+	bash scripts/blender-env.sh .venv-blender
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check .

@@ -8,13 +8,15 @@ shard depend on the config alone, not on which worker made it or when. A shard i
 temporary name and renamed; a rerun skips shards that exist, removes stale temporary files and
 finishes the rest. ``manifest.json`` is written last, from the shards themselves.
 
-Local workers are supervised processes (one pipe each): a worker that dies (kill -9, the OOM
-killer) is noticed at once and named with its shard and signal (:class:`WorkerDied`, exit 1,
-"rerun the same command"); an unexpected exception in a worker is a :class:`WorkerBug` (exit 1,
+Local workers are supervised processes (one pipe each), forks of a fork server that has imported
+what they need (:func:`worker_context`), each named ``samert-worker``: a worker that dies (kill -9,
+the OOM killer) is noticed at once and named with its shard and signal (:class:`WorkerDied`, exit
+1, "rerun the same command"); an unexpected exception in a worker is a :class:`WorkerBug` (exit 1,
 traceback kept), bad input met in a worker stays an ``InputError`` (exit 2). Workers die with
-their parent (``PR_SET_PDEATHSIG`` and a watchdog thread). The output folder is locked
-(``.samert.lock``) while a job writes it, and ``job.json`` records the job's identity
-(:func:`job_digest`: the config and the content of the models and backgrounds, not their paths).
+their parent (``PR_SET_PDEATHSIG`` and a watchdog thread; the fork server ends with it too). The
+output folder is locked (``.samert.lock``) while a job writes it, and ``job.json`` records the
+job's identity (:func:`job_digest`: the config and the content of the models and backgrounds, not
+their paths).
 """
 
 from __future__ import annotations
@@ -34,7 +36,7 @@ from reart_data.shards import iter_labels, save_manifest, sha256_file, shard_nam
 from .config import JobConfig
 from .plan import shard_ranges
 from .ray_executor import run_ray
-from .worker import JobWorker, WorkerBug, WorkerDied, prepare, prepared_models
+from .worker import JobWorker, WorkerBug, WorkerDied, prepare, prepared_or_none
 
 log = logging.getLogger(__name__)
 
@@ -52,6 +54,7 @@ class Summary:
     times: dict[str, float] = field(default_factory=dict)
     rejected: Counter = field(default_factory=Counter)
     skipped_backgrounds: list[tuple[str, str]] = field(default_factory=list)
+    startup: list[dict[str, float]] = field(default_factory=list)  # per worker process (ShardResult.startup)
 
     def text(self) -> str:
         lines = [f"images: {self.images} ({self.shards_made} shards made, "
@@ -67,6 +70,9 @@ class Summary:
         if self.rejected:
             lines.append("placement: "
                          + ", ".join(f"{k} {v}" for k, v in sorted(self.rejected.items())))
+        if self.startup:
+            lines.append("worker start-up (to the first sample; CPU until ready): " + ", ".join(
+                f"{s['first_sample_s']:.2f} s ({s['cpu_s']:.2f} s CPU)" for s in self.startup))
         for id_, why in self.skipped_backgrounds:
             lines.append(f"skipped background {id_}: {why}")
         return "\n".join(lines)
@@ -199,8 +205,10 @@ def write_manifest(cfg: JobConfig, out: Path, models: dict, backgrounds: list[st
 
 # ----------------------------------------------------------------------------------- workers
 def die_with_parent(parent_pid: int) -> None:
-    """Make this (worker) process end when ``parent_pid`` does, even after kill -9 of the parent:
-    ``prctl(PR_SET_PDEATHSIG, SIGKILL)`` on Linux, and a thread that watches the parent id."""
+    """Make this (worker) process end when ``parent_pid`` (the job's process) does, even after
+    kill -9 of it: ``prctl(PR_SET_PDEATHSIG, SIGKILL)`` on Linux (against the process that started
+    this one: the job's, or the fork server of its workers, which ends when the job's process does),
+    and a thread that watches both."""
     import signal
     import sys
     import threading
@@ -213,15 +221,36 @@ def die_with_parent(parent_pid: int) -> None:
         except (OSError, AttributeError):
             log.debug("prctl(PR_SET_PDEATHSIG) unavailable; relying on the parent watchdog")
 
+    started_by = os.getppid()
+
+    def gone() -> bool:
+        return os.getppid() != started_by or not _running(parent_pid)
+
     def watch() -> None:
         while True:
-            if os.getppid() != parent_pid:
+            if gone():
                 os._exit(1)
             time.sleep(0.5)
 
-    if os.getppid() != parent_pid:
+    if gone():
         os._exit(1)
     threading.Thread(target=watch, name="parent-watchdog", daemon=True).start()
+
+
+def _running(pid: int) -> bool:
+    """Whether process ``pid`` exists and has not ended (a zombie has ended)."""
+    if not os.path.isdir("/proc/self"):  # not Linux: whether it can be signalled
+        try:
+            os.kill(pid, 0)
+        except ProcessLookupError:
+            return False
+        except PermissionError:
+            pass
+        return True
+    try:
+        return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0] not in ("Z", "X")
+    except (OSError, IndexError):
+        return False
 
 
 def _describe(e: BaseException) -> tuple[bool, str, str]:
@@ -231,25 +260,80 @@ def _describe(e: BaseException) -> tuple[bool, str, str]:
 
 
 def _worker_main(conn, cfg_dict: dict, context: dict, parent_pid: int, log_level: int,
-                 prepared: bytes | None = None) -> None:
+                 prepared: bytes | None = None, start: dict | None = None) -> None:
     """A local worker: make the shards the parent sends (one index at a time, None to stop);
-    ``prepared``: the parent's models (:func:`~samert.worker.prepared_models`)."""
+    ``prepared``: the parent's models (:func:`~samert.worker.prepared_models`); ``start``: the
+    parent's ``time.time()`` as it started this process and the environment it gives it."""
+    start = start or {}
+    begin_worker(start.get("env"))
     die_with_parent(parent_pid)
     logging.basicConfig(level=log_level, format="%(levelname)s %(name)s: %(message)s")
     try:
         worker = JobWorker(JobConfig.from_dict(cfg_dict), context, prepared)
+        ready, cpu = time.time(), time.process_time()
+        first = True
         while (index := conn.recv()) is not None:
             try:
-                conn.send(("done", index, worker.make_shard(index)))
+                result = worker.make_shard(index)
             except Exception as e:  # noqa: BLE001 - reported to the parent, which decides
                 conn.send(("error", index, _describe(e)))
                 return
+            if first and "time" in start:
+                result.startup = {"first_sample_s": worker.first_sample_at - start["time"],
+                                  "ready_s": ready - start["time"], "cpu_s": cpu}
+            first = False
+            conn.send(("done", index, result))
     except KeyboardInterrupt:
         return
     except EOFError:
         return
     except Exception as e:  # noqa: BLE001 - the initializer failed
         conn.send(("error", None, _describe(e)))
+
+
+def begin_worker(env: dict[str, str] | None) -> None:
+    """The first thing a local worker does: take the job's environment ``env`` (a fork of the fork
+    server has the server's, as it was when the server started) and name itself ``samert-worker``
+    (``/proc/PID/comm``, what ps and top show)."""
+    if env is not None:
+        os.environ.clear()
+        os.environ.update(env)
+    _name_process(b"samert-worker")
+
+
+def _name_process(name: bytes) -> None:
+    """Name this process (``/proc/PID/comm``, what ps and top show; Linux ``PR_SET_NAME``)."""
+    import sys
+
+    if sys.platform.startswith("linux"):
+        try:
+            import ctypes
+
+            ctypes.CDLL(None, use_errno=True).prctl(15, name[:15], 0, 0, 0)  # 15 = PR_SET_NAME
+        except (OSError, AttributeError):
+            pass
+
+
+def worker_context():
+    """The multiprocessing context of local workers: a fork server that has imported what a worker
+    imports (:mod:`samert.worker_imports`), so that each worker is a fork of it (a few ms) rather
+    than a new interpreter importing numpy, trimesh, pybullet, the renderer... again (~1 s of CPU
+    each). The server has no GL context and no pybullet connection: each worker
+    makes its own after the fork. It starts on first use (:func:`start_worker_server`) and lasts as
+    long as this process."""
+    import multiprocessing as mp
+
+    ctx = mp.get_context("forkserver")
+    ctx.set_forkserver_preload(["__main__", "samert.worker_imports"])
+    return ctx
+
+
+def start_worker_server() -> None:
+    """Start the fork server of :func:`worker_context` now (its imports run beside this process)."""
+    from multiprocessing import forkserver
+
+    worker_context()
+    forkserver.ensure_running()
 
 
 def _died(index: int, pid: int, exitcode: int | None) -> WorkerDied:
@@ -279,26 +363,21 @@ def _raise_remote(index: int | None, info: tuple[bool, str, str]):
 def _run_local(cfg: JobConfig, context: dict, pending: list[int], workers: int):
     """Run the shards on ``workers`` supervised processes; yield results as they finish. A worker
     that dies is noticed at once (its pipe closes) and named with its shard and signal."""
-    import multiprocessing as mp
     from multiprocessing.connection import wait
 
-    ctx = mp.get_context("spawn")  # a fresh process per worker: its own GL context and caches
+    ctx = worker_context()  # a process per worker, forked from a server that has imported what it needs
     todo = list(pending)
     level = logging.getLogger().getEffectiveLevel()
     running: dict = {}  # parent end of the pipe -> [process, shard index or None]
     # The models prepared here (prepare() did), pickled once: each worker unpickles them (~10 ms)
-    # rather than loading them again (~0.6 s of CPU per worker on the bundled assets). Should that
-    # fail, the workers prepare their own and report the failure as usual (a WorkerBug, an InputError).
-    try:
-        prepared = prepared_models(cfg, context)
-    except Exception:  # noqa: BLE001 - reported by the workers, which meet it again
-        log.debug("the workers prepare their own models", exc_info=True)
-        prepared = None
+    # rather than loading them again (~0.6 s of CPU per worker on the bundled assets).
+    prepared = prepared_or_none(cfg, context)
     try:
         for _ in range(min(workers, len(todo))):
             mine, theirs = ctx.Pipe()
+            start = {"time": time.time(), "env": dict(os.environ)}
             proc = ctx.Process(target=_worker_main,
-                               args=(theirs, cfg.to_dict(), context, os.getpid(), level, prepared),
+                               args=(theirs, cfg.to_dict(), context, os.getpid(), level, prepared, start),
                                daemon=True, name="samert-worker")
             proc.start()
             theirs.close()
@@ -340,6 +419,8 @@ def generate(cfg: JobConfig, out: str | Path, workers: int | None = None, progre
         raise InputError(f"unknown executor {executor!r} (local or ray)")
     out = Path(out)
     t_start = time.perf_counter()
+    if executor == "local" and (workers or cfg.workers) > 1:
+        start_worker_server()  # its imports run while this process prepares the job
     context = prepare(cfg, progress)  # models, split, backgrounds analysed (cached); errors before writing
     with _claim_out(cfg, context, out):
         removed = _clean_partial(out)
@@ -360,6 +441,8 @@ def generate(cfg: JobConfig, out: str | Path, workers: int | None = None, progre
                 summary.shards_made += 1
                 times.update(res.times)
                 summary.rejected.update(res.rejected)
+                if res.startup:
+                    summary.startup.append(res.startup)
                 bar.update(res.entry["samples"])
         finally:
             bar.close()

@@ -2,9 +2,11 @@
 
 Each Ray actor is one worker (its own GL context, physics world and caches) and writes its
 shards straight into the output folder, which must be storage every node sees (a shared file
-system). Determinism and resume are the job's: shard ``i`` depends only on the config, and a
-shard appears whole (temp name + rename) or not at all. ``RAY_ADDRESS`` selects a running
-cluster; without it a local one is started.
+system). Like local workers, the actors adopt the models the driver prepared
+(``samert.worker.prepared_models``, put once in the object store) instead of loading them again.
+Determinism and resume are the job's: shard ``i`` depends only on the config, and a shard appears
+whole (temp name + rename) or not at all. ``RAY_ADDRESS`` selects a running cluster; without it a
+local one is started.
 """
 
 from __future__ import annotations
@@ -15,7 +17,7 @@ from pathlib import Path
 from reart_data.errors import InputError
 
 from .config import JobConfig
-from .worker import JobWorker, WorkerBug, WorkerDied
+from .worker import JobWorker, WorkerBug, WorkerDied, prepared_or_none
 
 
 def run_ray(cfg: JobConfig, context: dict, pending: list[int], workers: int):
@@ -36,14 +38,15 @@ def run_ray(cfg: JobConfig, context: dict, pending: list[int], workers: int):
 
     @ray.remote(num_cpus=1)
     class ShardActor:
-        def __init__(self, cfg_dict: dict, ctx: dict):
-            self.worker = JobWorker(JobConfig.from_dict(cfg_dict), ctx)
+        def __init__(self, cfg_dict: dict, ctx: dict, prepared: bytes | None):
+            self.worker = JobWorker(JobConfig.from_dict(cfg_dict), ctx, prepared)
 
         def make(self, index: int):
             return self.worker.make_shard(index)
 
     try:
-        actors = [ShardActor.remote(cfg.to_dict(), context) for _ in range(max(1, workers))]
+        prepared = ray.put(prepared_or_none(cfg, context))  # in the object store once, for every actor
+        actors = [ShardActor.remote(cfg.to_dict(), context, prepared) for _ in range(max(1, workers))]
         pool = ActorPool(actors)
         try:
             yield from pool.map_unordered(lambda actor, i: actor.make.remote(i), pending)

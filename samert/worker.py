@@ -39,13 +39,16 @@ log = logging.getLogger(__name__)
 
 @dataclass
 class ShardResult:
-    """A finished shard: its index, its manifest entry, the seconds per stage and the placement
-    rejections of its samples."""
+    """A finished shard: its index, its manifest entry, the seconds per stage, the placement
+    rejections of its samples and, on a worker process's first shard, ``startup``: the seconds from
+    the start of that process to its first sample (``first_sample_s``), to its worker being ready
+    (``ready_s``) and the CPU seconds it spent until then (``cpu_s``)."""
 
     index: int
     entry: dict
     times: dict[str, float] = field(default_factory=dict)
     rejected: dict[str, int] = field(default_factory=dict)
+    startup: dict[str, float] = field(default_factory=dict)
 
 
 class WorkerDied(RuntimeError):
@@ -236,6 +239,16 @@ def prepared_models(cfg: JobConfig, context: dict) -> bytes:
         return pickle.dumps((placer.prepared(), placer.prepared_distractors()), protocol=pickle.HIGHEST_PROTOCOL)
 
 
+def prepared_or_none(cfg: JobConfig, context: dict) -> bytes | None:
+    """:func:`prepared_models`, or None where preparing them fails: the workers then prepare their
+    own and report the failure as usual (a WorkerBug, an InputError)."""
+    try:
+        return prepared_models(cfg, context)
+    except Exception:  # noqa: BLE001 - reported by the workers, which meet it again
+        log.debug("the workers prepare their own models", exc_info=True)
+        return None
+
+
 class JobWorker:
     """Makes shards of one job in one process (renderer, physics world and caches kept)."""
 
@@ -258,6 +271,7 @@ class JobWorker:
         self._desks: dict[str, object] = {}
         self._arrangement: tuple[int, object, str] | None = None  # (group start, scene, background id)
         self._feet: tuple[object, str, tuple] | None = None  # (settled scene, its desk, _footprints of it)
+        self.first_sample_at: float | None = None  # time.time() when its first sample was made
 
     def frame_and_desk(self, id_: str):
         if id_ not in self._frames:
@@ -302,6 +316,8 @@ class JobWorker:
                 sample.labels["dropped"] = [{"id": k, "reason": v} for k, v in sorted(drop.items())]
             sample.labels["rejected"] = dict(sorted(why.items()))
             times.update(t)
+            if self.first_sample_at is None:
+                self.first_sample_at = time.time()
             yield sample
 
     def scene(self, index: int, seed: int, shard_start: int):

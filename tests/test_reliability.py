@@ -68,13 +68,18 @@ def _alive(pid: int) -> bool:
 
 
 def _workers(pid: int) -> list[int]:
-    out = []
-    for k in _children(pid):
+    """The job's worker processes: its descendants named samert-worker (forks of its fork server)."""
+    out, todo = [], [pid]
+    while todo:
         try:
-            if b"spawn_main" in Path(f"/proc/{k}/cmdline").read_bytes():
-                out.append(k)
+            kids = _children(todo.pop())
         except OSError:
-            pass
+            continue
+        todo += kids
+        for k in kids:
+            with contextlib.suppress(OSError):
+                if Path(f"/proc/{k}/comm").read_text().strip() == "samert-worker":
+                    out.append(k)
     return out
 
 
