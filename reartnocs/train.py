@@ -76,10 +76,11 @@ REST_TILT_DEG = 3.0
 REST_SHARE_MIN = 0.9
 # The vertical faces seen in a crop give an upright body's yaw modulo 90 deg (data.edge_yaw). A
 # category whose labelled upright roots have their side faces within EDGE_SPREAD_MAX_DEG of that
-# direction in 90 % of its validation instances (the spread: box, drawer, stapler, cutter 1-9 deg;
-# the flat scissors ~40) has its poses turned onto it where they are farther off than that spread
-# (pose.turned_to_edges). The cap is the coarsest rotation threshold scored: a direction off by more
-# than that in a tenth of the instances cannot be expected to give poses within it.
+# direction in 90 % of its validation instances (that spread, on the bundled assets: box 3.2, drawer
+# 2.6, stapler 4.3 deg; the cutter's and the flat scissors' more) has its poses turned onto it where
+# they are farther off than that spread (pose.turned_to_edges). The cap is the coarsest rotation
+# threshold scored: a direction off by more than that in a tenth of the instances cannot be
+# expected to give poses within it.
 EDGE_SPREAD_MAX_DEG = 10.0
 LR_SCHEDULES = ("step", "cosine")
 
