@@ -320,20 +320,38 @@ def worker_context():
     than a new interpreter importing numpy, trimesh, pybullet, the renderer... again (~1 s of CPU
     each). The server has no GL context and no pybullet connection: each worker
     makes its own after the fork. It starts on first use (:func:`start_worker_server`) and lasts as
-    long as this process."""
+    long as this process. The server listens on a Unix socket under the temporary folder; where
+    that path would be too long for one (``TMPDIR`` deep in a tree), each worker is spawned as a
+    new interpreter instead (same results, ~1 s more CPU each to start)."""
     import multiprocessing as mp
 
+    if not _fork_server_fits():
+        log.debug("TMPDIR too long for the fork server's socket: workers are spawned")
+        return mp.get_context("spawn")
     ctx = mp.get_context("forkserver")
     ctx.set_forkserver_preload(["__main__", "samert.worker_imports"])
     return ctx
+
+
+# A Unix socket path holds at most 107 bytes (Linux sun_path); the fork server's is
+# TMPDIR/pymp-XXXXXXXX/listener-XXXXXXXX (multiprocessing.util.get_temp_dir, arbitrary_address).
+_SOCKET_PATH_MAX = 107
+
+
+def _fork_server_fits() -> bool:
+    """Whether the fork server's socket path fits under this process's temporary folder."""
+    import tempfile
+
+    path = os.path.join(tempfile.gettempdir(), "pymp-" + "x" * 8, "listener-" + "x" * 8)
+    return len(os.fsencode(path)) <= _SOCKET_PATH_MAX
 
 
 def start_worker_server() -> None:
     """Start the fork server of :func:`worker_context` now (its imports run beside this process)."""
     from multiprocessing import forkserver
 
-    worker_context()
-    forkserver.ensure_running()
+    if worker_context().get_start_method() == "forkserver":
+        forkserver.ensure_running()
 
 
 def _died(index: int, pid: int, exitcode: int | None) -> WorkerDied:

@@ -1,11 +1,12 @@
 """bench/generate.py's Cycles comparison: the scenes it hands to Blender's process
-(``bench/blender_scene.py``, numpy and bpy only) arrive whole, and where ``.venv-blender``
-exists (``make bench-blender-env``) Cycles draws them where the pipeline does."""
+(``bench/blender_scene.py``, numpy and bpy only) arrive whole. That Cycles then draws them where
+the pipeline does is the bench's own check, printed with its figures (object-pixel IoU, ids and
+depth against the pipeline's render): Blender is an optional environment (``make
+bench-blender-env``) that the tests, which may not skip on CI, do not install."""
 
 from __future__ import annotations
 
 import argparse
-import subprocess
 import sys
 from pathlib import Path
 
@@ -67,20 +68,3 @@ def test_scene_round_trip_through_npz(scene, tmp_path):
                     np.testing.assert_array_equal(g[name], a)
     kinds = {("texture" in g) + 2 * ("colors" in g) for g in back[0]["items"]}
     assert {1, 2} <= kinds  # both a textured and a vertex-coloured item went through
-
-
-def test_cycles_draws_the_scene_where_the_pipeline_does(scene, tmp_path):
-    """Cycles' object-index and depth passes against the pipeline's own render of the same items:
-    the object pixels' IoU and the depth where the ids agree (camera, poses, scale and the
-    OpenCV -> Blender frames all have to be right for this)."""
-    python, why = generate.blender_python()
-    if python is None:
-        pytest.skip(f"no Python that imports bpy ({why}); `make bench-blender-env` makes one")
-    sc = scene | {"items": scene["items"][:-1]}  # the pipeline's scene as it is
-    blender_scene.save_scenes([sc], tmp_path / "scenes.npz")
-    subprocess.run([python, str(BENCH / "blender_scene.py"), str(tmp_path / "scenes.npz"), str(tmp_path / "out")],
-                   check=True, capture_output=True, timeout=120)
-    c = generate.check_cycles(sc["render"], generate.read_cycles_exr(tmp_path / "out/0000.exr"))
-    assert (sc["render"].instance_id > 0).sum() > 1000
-    assert c["iou"] > 0.99 and c["ids"] > 0.99
-    assert c["dz_med"] < 0.1  # mm

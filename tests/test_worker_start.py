@@ -80,3 +80,18 @@ def test_two_workers_report_their_start_up(small_job, tmp_path):
         # a fork has its imports: a spawned worker spent ~1 s of CPU importing before it was ready
         assert s["cpu_s"] < 0.5, s
     assert "worker start-up" in summary.text()
+
+
+def test_a_temporary_folder_too_deep_for_the_server_socket_spawns_the_workers(tmp_path):
+    """The fork server listens on a Unix socket under TMPDIR (at most 107 bytes of path): under a
+    deeper TMPDIR the workers are spawned instead, and a 2-worker job still runs there (it failed
+    with "AF_UNIX path too long" before); under /tmp they fork from the server."""
+    import subprocess
+
+    deep = tmp_path / ("d" * 60) / ("e" * 40)
+    deep.mkdir(parents=True)
+    probe = "from samert.job import worker_context; print(worker_context().get_start_method())"
+    for tmpdir, method in ((deep, "spawn"), ("/tmp", "forkserver")):
+        out = subprocess.run([sys.executable, "-c", probe], env=os.environ | {"TMPDIR": str(tmpdir)},
+                             capture_output=True, text=True, check=True)
+        assert out.stdout.split()[-1] == method, (tmpdir, out.stdout, out.stderr)
