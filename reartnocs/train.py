@@ -257,6 +257,7 @@ class RestTally:
     def __init__(self) -> None:
         self.ups: dict[str, list[np.ndarray]] = {}
         self.edges: dict[str, list[float]] = {}
+        self.with_edges = False   # whether any batch came with edges (then every category gets the keys)
 
     def add(self, categories: Sequence[str], up: np.ndarray, gt_R: np.ndarray, parent: np.ndarray,
             valid: np.ndarray, edge: np.ndarray | None = None) -> None:
@@ -271,6 +272,7 @@ class RestTally:
             R = np.asarray(gt_R[b][roots[0]], float)
             u = np.asarray(up[b], float)
             self.ups.setdefault(cat, []).append(R.T @ u)
+            self.with_edges |= edge is not None
             if edge is None or np.linalg.norm(edge[b]) < 0.5:
                 continue
             a = R.T @ u
@@ -299,10 +301,11 @@ class RestTally:
             i = int(np.argmax(shares))
             out[cat] = {"axis": axes[i].tolist() if shares[i] >= REST_SHARE_MIN else None,
                         "share": round(float(shares[i]), 4), "n": len(d)}
-            if cat in self.edges:
-                spread = float(np.quantile(self.edges[cat], 0.9))
-                out[cat]["edge_spread_deg"] = round(spread, 3)
-                out[cat]["edge_tol_deg"] = round(spread, 3) if spread <= EDGE_SPREAD_MAX_DEG else None
+            if self.with_edges:   # None: no upright root with an edge, or too wide a spread
+                spread = float(np.quantile(self.edges[cat], 0.9)) if cat in self.edges else None
+                out[cat]["edge_spread_deg"] = None if spread is None else round(spread, 3)
+                out[cat]["edge_tol_deg"] = (round(spread, 3) if spread is not None and spread <= EDGE_SPREAD_MAX_DEG
+                                            else None)
         return out
 
 
